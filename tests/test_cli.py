@@ -32,7 +32,7 @@ import errno  # noqa: E402
 import nbformat  # noqa: E402
 import pytest  # noqa: E402
 
-import invpend.replication as _rep  # noqa: E402
+import invpend.replication.render as _render  # noqa: E402
 
 
 def _toy_notebooks(root: Path) -> Path:
@@ -47,8 +47,8 @@ def _toy_notebooks(root: Path) -> Path:
 @pytest.fixture
 def quick_replicate(monkeypatch):
     """``replicate`` without evaluating the paper: no claims, the report still written."""
-    monkeypatch.setattr(_rep, "evaluate_all", lambda raise_errors=True: [])
-    monkeypatch.setattr(_rep, "format_summary", lambda outcomes: "no claims")
+    monkeypatch.setattr(_render, "_evaluate_two_cores", lambda: ([], None, {}))
+    monkeypatch.setattr(_render, "format_summary", lambda outcomes: "no claims")
 
 
 def _commands(tmp_path):
@@ -120,3 +120,14 @@ def test_a_write_refused_half_way_exits_2(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(Path, "write_text", refuse)
     assert main(["export-controller", str(tmp_path / "x")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_replicate_refuses_before_it_evaluates(tmp_path, capsys, monkeypatch):
+    def evaluated():
+        raise AssertionError("the claims were evaluated before the refusal")
+    monkeypatch.setattr(_render, "_evaluate_two_cores", evaluated)
+    (tmp_path / "report.md").write_text("my notes\n")
+    assert main(["replicate", "--report-dir", str(tmp_path)]) == 2
+    assert "refusing to overwrite" in capsys.readouterr().err
+    (tmp_path / "afile").write_text("")
+    assert main(["replicate", "--report-dir", str(tmp_path / "afile" / "sub")]) == 2

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import paper
+from .._files import check_targets, prepare_dir
 from .claims.printed_ab import _ENTRIES
 from .context import Context, _run, evaluate_all, evaluate_in, kind_counts, status_counts
 from .core import AFTER_CORRECTION, COUNTED_KINDS, DEFINITION, NEEDS_RIG, NOT_REPRODUCED, STATUSES, Outcome, claim, fmt
@@ -499,6 +500,12 @@ def run_cli(report_dir: Path, force: bool = False) -> int:
     report_dir = Path(report_dir)
     if report_dir.exists() and not report_dir.is_dir():
         print(f"replicate: error: --report-dir {report_dir} exists and is not a directory", file=sys.stderr)
+        return 2
+    try:  # refused before the evaluation, not after it
+        out = prepare_dir(report_dir, what="--report-dir")
+        check_targets(out, ["report.md", "claims.json", *(f"{name}.png" for name in FIGURES)], force)
+    except OSError as exc:
+        print(f"replicate: error: cannot write the report into {report_dir}: {exc}", file=sys.stderr)
         return 2
     outcomes, ctx, figures = _evaluate_two_cores()
     print(format_summary(outcomes))
