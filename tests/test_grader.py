@@ -18,7 +18,7 @@ from invpend.student import student_notebook
 
 REPO = Path(__file__).resolve().parent.parent
 NOTEBOOKS = REPO / "notebooks"
-SMALL = ["00_course_map.ipynb", "05_estimation_pendulum.ipynb"]
+SMALL = ["00_course_map.ipynb", "04_estimation_stacking.ipynb"]
 
 
 def _read(out: Path) -> list[dict]:
@@ -45,11 +45,11 @@ def graded(tmp_path_factory):
         for student, nb in (("alice", lect), ("bob", student_notebook(lect))):
             (subs / student).mkdir(parents=True, exist_ok=True)
             nbformat.write(nb, subs / student / name)
-    lect05 = nbformat.read(NOTEBOOKS / "05_estimation_pendulum.ipynb", as_version=4)
-    syntax = nbformat.from_dict(lect05)
+    lect04 = nbformat.read(NOTEBOOKS / "04_estimation_stacking.ipynb", as_version=4)
+    syntax = nbformat.from_dict(lect04)
     syntax.cells.insert(2, nbformat.v4.new_code_cell("def broken(:\n    pass"))
-    nbformat.write(syntax, subs / "carol_05_estimation_pendulum.ipynb")  # a file-name prefix instead of a folder
-    nbformat.write(_without(lect05, "05.2"), (subs / "dave").mkdir() or subs / "dave" / "05_estimation_pendulum.ipynb")
+    nbformat.write(syntax, subs / "carol_04_estimation_stacking.ipynb")  # a file-name prefix instead of a folder
+    nbformat.write(_without(lect04, "04.2"), (subs / "dave").mkdir() or subs / "dave" / "04_estimation_stacking.ipynb")
     before = _hashes(subs)
     out = root / "all"
     rows = grade(subs, out, timeout=150, jobs=2, progress=None)
@@ -74,7 +74,7 @@ def test_lecturer_version_gets_full_points_and_student_version_none(graded):
             else:
                 assert a[e.id]["points"] == 0 and "marked by hand" in a[e.id]["feedback"]
     fb = (out / "feedback" / "bob.md").read_text()
-    assert "not answered yet" in fb and "05.2" in fb
+    assert "not answered yet" in fb and "04.2" in fb
 
 
 def test_an_endless_loop_times_out_with_its_rows(tmp_path):
@@ -90,12 +90,12 @@ def test_an_endless_loop_times_out_with_its_rows(tmp_path):
 
 def test_broken_notebooks_get_rows_with_the_reason(graded):
     _subs, _before, _out, rows = graded
-    syntax = _rows_of(rows, "carol", "05_estimation_pendulum.ipynb")
-    assert syntax["05.2"]["points"] == 2  # one broken cell does not cost the rest
-    assert all(r["points"] == 0 for r in _rows_of(rows, "dave", "05_estimation_pendulum.ipynb").values() if r["exercise"] == "05.2")
-    missing = _rows_of(rows, "dave", "05_estimation_pendulum.ipynb")["05.2"]
+    syntax = _rows_of(rows, "carol", "04_estimation_stacking.ipynb")
+    assert syntax["04.2"]["points"] == 2  # one broken cell does not cost the rest
+    assert all(r["points"] == 0 for r in _rows_of(rows, "dave", "04_estimation_stacking.ipynb").values() if r["exercise"] == "04.2")
+    missing = _rows_of(rows, "dave", "04_estimation_stacking.ipynb")["04.2"]
     assert "exercise cell missing" in missing["feedback"]
-    assert _rows_of(rows, "dave", "05_estimation_pendulum.ipynb")["05.1"]["points"] == 2
+    assert _rows_of(rows, "dave", "04_estimation_stacking.ipynb")["04.1"]["points"] == 2
 
 
 def test_submissions_are_never_modified(graded):
@@ -139,7 +139,7 @@ def test_finding_submissions_and_bad_arguments(tmp_path):
 
 def test_an_unreadable_notebook_is_a_row(tmp_path):
     (tmp_path / "s" / "zoe").mkdir(parents=True)
-    (tmp_path / "s" / "zoe" / "05_estimation_pendulum.ipynb").write_text("not json")
+    (tmp_path / "s" / "zoe" / "04_estimation_stacking.ipynb").write_text("not json")
     rows = grade(tmp_path / "s", tmp_path / "o", timeout=30, progress=None)
     assert rows and all("could not be read" in r["feedback"] or "marked by hand" in r["feedback"] for r in rows)
 
