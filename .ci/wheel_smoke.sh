@@ -40,7 +40,8 @@ print("wheel smoke: invpend imported from", where.parent)
 print("wheel smoke: Table 1 m =", invpend.paper.table1().m)
 PYEOF
 "$PY" -m invpend replicate --report-dir report > replicate.txt
-test -n "$(ls report)"
+grep -q "^## Summary" report/report.md && test -s report/claims.json && test -s report/table3.png \
+  || { echo "wheel smoke: replicate wrote no full report"; ls report; exit 1; }
 "$PY" -m invpend export-controller controller > /dev/null
 test -n "$(ls controller)"
 "$PY" -m invpend student-version student --notebooks "$WORK/course/notebooks" > /dev/null

@@ -173,10 +173,13 @@ def test_every_status_comes_from_the_rule():
 def test_a_perturbed_table1_changes_the_claims_that_depend_on_it(outcomes):
     """J × 10: the claims on J change; the symbolic equations and the printed-matrix structure do not."""
     p = paper.table1()
-    changed = {o.id: o.status for o in rep.evaluate_all(p.replace(J=10 * p.J))}
-    for cid in ("table1-J", "remark-inertia-order", "sec8-J-sensitivity"):
+    perturbed = rep.Context(p.replace(J=10 * p.J))
+    depend = ("table1-J", "remark-inertia-order", "sec8-J-sensitivity")
+    keep = [f"eq{k:02d}" for k in range(1, 27)] + ["eq27", "eq31", "printedAB-structure", "table2-case2-k3"]
+    changed = {cid: rep.Outcome(rep.claim(cid), rep.claim(cid).evaluate(perturbed)).status for cid in depend + tuple(keep)}
+    for cid in depend:
         assert changed[cid] != outcomes[cid].status, cid
-    for cid in [f"eq{k:02d}" for k in range(1, 27)] + ["eq27", "eq31", "printedAB-structure", "table2-case2-k3"]:
+    for cid in keep:
         assert changed[cid] == outcomes[cid].status, cid
 
 
@@ -287,13 +290,12 @@ def test_make_figure_rejects_unknown_name():
         rep.make_figure("figure 7")
 
 
-def test_cli_writes_report(tmp_path, outcomes):
+def test_report_holds_every_claim(tmp_path, ctx, outcomes):
+    """What ``replicate`` writes (its whole run is in the wheel smoke test of CI): the report of the outcomes."""
     out = tmp_path / "rep"
-    proc = subprocess.run([sys.executable, "-m", "invpend", "replicate", "--report-dir", str(out)],
-                          capture_output=True, text=True, cwd=tmp_path, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    report = (out / "report.md").read_text(encoding="utf-8")
     ordered = [outcomes[c.id] for c in rep.claims()]
+    rep.write_report(out, ordered, ctx)
+    report = (out / "report.md").read_text(encoding="utf-8")
     assert rep.markdown_summary(ordered) in report
     assert rep.RULES in report
     assert report.index("## Summary") < report.index("## The claims, part by part") < report.index("## Summary of changes")
@@ -306,20 +308,24 @@ def test_cli_writes_report(tmp_path, outcomes):
 
 
 def test_cli_exit_code_when_a_check_raises(tmp_path, monkeypatch, capsys):
-    from invpend.replication import core
+    from invpend.replication import core, render
 
     def broken(ctx):
         raise RuntimeError("deliberately broken check")
 
     bad = rep.Claim("zz-broken", "Tests", rep.NUMBER, "nowhere", "a claim whose check raises", "-", "-", broken,
                     rep.Counterfactual("none"))
-    monkeypatch.setitem(core._REGISTRY, bad.id, bad)
+    # the broken claim beside one real one, so that the run stays short
+    monkeypatch.setattr(core, "_REGISTRY", {"eq27": rep.claim("eq27"), bad.id: bad})
+    monkeypatch.setattr(render, "_SECOND_CORE_FIGURES", ())
     code = rep.run_cli(tmp_path / "rep")
     out = capsys.readouterr()
     assert code == 1
-    assert "zz-broken" in out.err and "deliberately broken" in out.err
+    assert "zz-broken" in out.err and "deliberately broken" in out.err and "eq27" not in out.err
     assert "ERROR" in out.out
     assert (tmp_path / "rep" / "report.md").is_file()
+    monkeypatch.setattr(core, "_REGISTRY", {"eq27": rep.claim("eq27")})  # the flip: nothing raises, exit 0
+    assert rep.run_cli(tmp_path / "rep2") == 0
 
 
 def test_cli_refuses_a_file_as_report_dir(tmp_path):
