@@ -210,7 +210,7 @@ def test_the_flip_side_a_leaked_key_is_caught(pairs):
 # --- two small student notebooks, executed -----------------------------------------------------------
 
 
-@pytest.mark.parametrize("name", ["00_course_map.ipynb", "05_estimation_pendulum.ipynb"])
+@pytest.mark.parametrize("name", ["00_course_map.ipynb", "04_estimation_stacking.ipynb"])
 def test_a_student_notebook_runs_to_the_end(pairs, name):
     """Without its solutions a notebook still runs to the end; each exercise says "not answered yet"."""
     _o, student = pairs[name]
