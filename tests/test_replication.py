@@ -121,11 +121,14 @@ def test_every_counted_claim_declares_a_counterfactual():
 
 def test_counterfactuals_change_every_status(ctx, outcomes):
     """Each claim evaluated under its own counterfactual reaches another status: every verdict can fail."""
-    unchanged = []
+    unchanged, contexts = [], {}  # claims that share a counterfactual (the three Table 3 cases) share its context
     for c in rep.claims():
         if c.counterfactual is None:
             continue
-        changed = rep.Outcome(c, c.evaluate(ctx.with_counterfactual(c.counterfactual)))
+        key = repr(c.counterfactual)
+        if key not in contexts:
+            contexts[key] = ctx.with_counterfactual(c.counterfactual)
+        changed = rep.Outcome(c, c.evaluate(contexts[key]))
         if changed.status == outcomes[c.id].status:
             unchanged.append((c.id, c.counterfactual.change, changed.status))
     assert not unchanged, unchanged
