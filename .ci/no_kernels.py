@@ -3,9 +3,10 @@
 Executing a notebook costs a Jupyter kernel start plus the course's imports, seconds per
 notebook; those tests are about three quarters of the time of tests/. The main run (the pinned
 course on Python 3.11) executes every one of them, and every notebook under nbval; the runs on
-the other Pythons test the package's code. The skip happens where a test starts the kernel
-(``nbclient.NotebookClient.execute``), so a new notebook-executing test is caught by name of
-what it does, not of what it is called, and each shows in pytest's summary as skipped.
+the other Pythons test the package's code. The skip happens where a kernel is started
+(``nbclient.NotebookClient.start_new_kernel`` and its async twin: ``execute`` calls one, the
+grader's ``setup_kernel`` the other), so a new notebook-executing test is caught by what it does, not by
+what it is called, and each shows in pytest's summary as skipped.
 """
 
 import pytest
@@ -19,7 +20,11 @@ def pytest_configure(config):
     except ImportError:  # then the test module's own import fails, which is reported
         return
 
-    def execute(self, *args, **kwargs):
+    def start_new_kernel(self, *args, **kwargs):
+        pytest.skip(REASON)  # pytest's Skipped is a BaseException: it passes the grader's handlers
+
+    async def async_start_new_kernel(self, *args, **kwargs):
         pytest.skip(REASON)
 
-    NotebookClient.execute = execute
+    NotebookClient.start_new_kernel = start_new_kernel  # a sync wrapper made at import: patched apart
+    NotebookClient.async_start_new_kernel = async_start_new_kernel
