@@ -31,6 +31,7 @@ pendulum_energy        E of the pendulum (zero upright at rest)
 wrap_angle             θ wrapped into [-π, π)
 SwingUpController      the swing-up and the catch, as a controller object (dt, reset(), step(y))
 swing_up_sensor        the angle A/D a swing-up needs: 12 bits over two turns around hanging
+rig_options            the virtual rig's plant and options of a swing-up run (that sensor, no fall angle)
 power_balance          the largest energy input against the pivot friction's loss at the bottom
 catch_metrics          of a run: caught and held or not, time to catch, peak |x|, peak |v|
 """
@@ -45,7 +46,7 @@ from ._checks import positive as _positive, real as _real
 from .hardware import Quantizer
 from .params import PendulumParams
 
-__all__ = ["pendulum_energy", "wrap_angle", "SwingUpController", "swing_up_sensor", "power_balance", "catch_metrics"]
+__all__ = ["pendulum_energy", "wrap_angle", "SwingUpController", "swing_up_sensor", "rig_options", "power_balance", "catch_metrics"]
 
 
 def _params(p):
@@ -73,6 +74,24 @@ def swing_up_sensor(bits: int = 12) -> Quantizer:
     A pendulum that starts hanging at θ = π and is caught at 0 or 2π needs this range.
     """
     return Quantizer(-math.pi, 3 * math.pi, bits)
+
+
+def rig_options(rig=None) -> tuple:
+    """The virtual rig's plant and the options of :func:`invpend.simulate` for a swing-up run.
+
+    :func:`invpend.kalman.rig_loop_options` (converters, ±10 V, friction, dead zone, noise, limit
+    switches and end stops), with the angle channel of :func:`swing_up_sensor` and no fall angle
+    (the pendulum is meant to go round). Anything simulated with them is synthetic.
+
+    Returns
+    -------
+    (PendulumParams, dict)
+    """
+    from .kalman import rig_loop_options
+    from .simulation import default_adc
+
+    params, opts = rig_loop_options(rig)
+    return params, dict(opts, adc=(default_adc()[0], swing_up_sensor()), fall_angle=None)
 
 
 def power_balance(params: PendulumParams, v_max: float = 10.0) -> dict:

@@ -109,7 +109,7 @@ def test_numbers_accept_fair_forms_and_name_slips(ex):
     # fair forms: a list, numpy scalars, a row or column vector, ints when the key is integral
     assert check(ex.id, key.tolist()).ok
     if key.ndim == 0:
-        assert check(ex.id, np.float64(key)).ok and check(ex.id, np.array([key])).ok
+        assert check(ex.id, key[()]).ok and check(ex.id, np.array([key])).ok  # a numpy scalar (float64 or complex128)
     if key.ndim == 1:
         assert check(ex.id, key[None, :]).ok and check(ex.id, key[:, None]).ok
     if np.all(key == np.round(key.real)):
@@ -117,7 +117,7 @@ def test_numbers_accept_fair_forms_and_name_slips(ex):
     # the slips, each named, none showing the key
     nonzero = np.all(key != 0)
     slips = {"sign is flipped": -key, "2π": 2 * np.pi * key, "1000 times too large": 1e3 * key,
-             "1000 times too small": 1e-3 * key, "percentage": 100 * key, "degrees": np.degrees(key)}
+             "1000 times too small": 1e-3 * key, "percentage": 100 * key, "degrees": key * (180 / np.pi)}
     for name, wrong in slips.items():
         fb = check(ex.id, wrong)
         if not nonzero:
@@ -202,6 +202,21 @@ def test_designs_are_judged_by_their_criterion():
                          (["a", "b", "c", "d"], "numbers")):
         fb = check("L4.2", poles)
         assert not fb.ok and words in fb.message, (poles, fb)
+
+
+def test_margin_and_swing_up_designs_flip_on_their_criterion():
+    """15.4 (a delay margin at 40 ms), 17.3 and L6.2 (a simulated swing-up): inputs on both sides."""
+    from invpend import paper
+
+    assert check("15.4", expected("15.4")).ok
+    fb = check("15.4", paper.table2()[1].poles)  # case 2 itself keeps about 7 ms at 40 ms
+    assert not fb.ok and "less than 15 ms" in fb.message
+    assert "conjugate" in check("15.4", [-3 + 3j, -3 + 1j, -4, -5]).message
+    fb = check("17.3", (4.0, 2.0))  # the default pump needs more than the ±0.25 m rail
+    assert not fb.ok and "not caught" in fb.message
+    assert "two numbers" in check("17.3", 3.0).message and "positive" in check("17.3", (-1.0, 2.0)).message
+    fb = check("L6.2", (4.0, 2.0))  # caught and held, but closer than 5 cm to the ±0.30 m switches
+    assert not fb.ok and "5 cm" in fb.message
 
 
 def test_messages_never_raise_for_odd_answers():

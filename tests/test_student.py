@@ -173,13 +173,7 @@ def test_every_exercise_statement_survives(pairs, ex):
             f"{ex.notebook}: the exercise cell of {ex.id} is lost"
 
 
-# The lessons beyond the paper still hand their keys to the older self-checks in the exercise cell.
-_KEYS_IN_KEPT_CELLS = {"15_robustness.ipynb", "16_kalman_lqg.ipynb", "17_swing_up.ipynb", "lab/L6_swing_up.ipynb"}
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(
-    strict=True, reason="its exercise cells compute their key for the older self-checks")) if n in _KEYS_IN_KEPT_CELLS
-    else n for n in IDS])
+@pytest.mark.parametrize("name", IDS)
 def test_no_expected_value_in_a_student_notebook(pairs, name):
     _original, student = pairs[name]
     code = "\n".join(c.source for c in student.cells if c.cell_type == "code")

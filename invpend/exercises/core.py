@@ -42,12 +42,16 @@ NOTEBOOKS = {
     "12": "12_figure6_table3.ipynb",
     "13": "13_dead_zone.ipynb",
     "14": "14_replication_report.ipynb",
+    "15": "15_robustness.ipynb",
+    "16": "16_kalman_lqg.ipynb",
+    "17": "17_swing_up.ipynb",
     "L0": "lab/L0_safety_calibration.ipynb",
     "L1": "lab/L1_pendulum_swing.ipynb",
     "L2": "lab/L2_cart_constant_voltage.ipynb",
     "L3": "lab/L3_cart_position_loop.ipynb",
     "L4": "lab/L4_balancing.ipynb",
     "L5": "lab/L5_sampling_period.ipynb",
+    "L6": "lab/L6_swing_up.ipynb",
 }
 
 

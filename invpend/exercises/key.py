@@ -656,6 +656,193 @@ def _():
 
 open_exercise("14.4", points=5)
 
+# --- 15 robustness ---------------------------------------------------------------------------
+
+
+@functools.lru_cache(maxsize=None)
+def _loops15():
+    """Notebook 15's loops: {(plant, case): (A, B, K)} for "table1" (gains placed for Table 2's
+    poles) and "design" (the reconstructed design plant with the printed gains)."""
+    import invpend
+    from invpend import design, paper, robustness as rb
+
+    A1, B1 = invpend.linear_model(_p1())
+    A2, B2 = invpend.linear_model(rb.design_plant())
+    loops = {}
+    for c in paper.table2():
+        loops["table1", c.case] = (A1, B1, design.place_gains(A1, B1, c.poles))
+        loops["design", c.case] = (A2, B2, c.gains)
+    return loops
+
+
+def _dt_lost():
+    return next(r["value_s"] for r in paper.sampling_periods() if r["quantity"].startswith("longest period with"))
+
+
+@exercise("15.1", "numeric", points=2, answer="L5_mine", rtol=1e-9)
+def _():
+    import control as ct
+
+    from invpend import robustness as rb
+
+    return complex(ct.evalfr(rb.loop_transfer(*_loops15()["design", 2]), 5j))
+
+
+@exercise("15.2", "numeric", points=3, answer="k_lo_mine", rtol=1e-5)
+def _():
+    from invpend import robustness as rb
+
+    return rb.loop_margins(*_loops15()["table1", 1]).gain_lower
+
+
+@exercise("15.3", "numeric", points=2, answer="dm_mine", rtol=1e-6)
+def _():
+    from invpend import robustness as rb
+
+    return rb.loop_margins(*_loops15()["design", 3]).delay_margin
+
+
+_DM_15_4 = 0.015  # [s], the delay margin the statement of 15.4 asks for at 40 ms
+
+
+def _verdict_15_4(poles):
+    from invpend import robustness as rb
+
+    A, B, _K = _loops15()["design", 2]
+    K, wrong = _placed(poles, A, B)
+    if wrong:
+        return False, wrong
+    try:
+        m = rb.sampled_loop_margins(A, B, K, _dt_lost())
+    except ValueError:
+        return False, "with your poles the digital loop at 40 ms is not stable at all"
+    if not m.delay_margin >= _DM_15_4:
+        return False, f"at 40 ms your loop keeps a delay margin of {m.delay_margin * 1e3:.3g} ms, less than 15 ms"
+    return True, f"correct: delay margin {m.delay_margin * 1e3:.3g} ms at 40 ms, lower gain margin {m.gain_lower:.3f}"
+
+
+@exercise("15.4", "design", points=4, answer="poles_15_4", verdict=_verdict_15_4, reason="reason_15_4", reason_points=2)
+def _():
+    from invpend import robustness as rb
+
+    A, B, _K = _loops15()["design", 2]
+    poles = paper.table2()[1].poles
+    for scale in np.arange(1.0, 0.39, -0.05):  # slow the fast pair down until the margin is there
+        trial = np.concatenate([poles[:2] * scale, poles[2:]])
+        if rb.sampled_loop_margins(A, B, _placed(trial, A, B)[0], _dt_lost()).delay_margin > _DM_15_4:
+            return trial
+    return None
+
+
+@exercise("15.5", "numeric", points=3, answer="a_lc", rtol=1e-6, reason="reason_15_5", reason_points=2)
+def _():
+    from scipy.optimize import brentq
+
+    from invpend import compensation as cp, robustness as rb
+
+    d = _exp("apparent_dead_zone")()
+    k_lo = rb.loop_margins(*_loops15()["design", 2]).gain_lower
+    return brentq(lambda a: cp.dead_zone_describing_function(a, d) - k_lo, d * (1 + 1e-9), 100 * d, xtol=1e-14)
+
+
+# --- 16 Kalman filter and LQG ----------------------------------------------------------------
+
+
+@functools.lru_cache(maxsize=None)
+def _kalman_setup():
+    """Notebook 16's controller model (the design plant), case 2's gains and the virtual rig."""
+    import invpend
+    from invpend import kalman as kf, robustness as rb
+
+    A, B = invpend.linear_model(rb.design_plant())
+    p_rig, rig_opts = kf.rig_loop_options()
+    return A, B, paper.table2()[1].gains, paper.sampling_period(), p_rig, rig_opts
+
+
+@exercise("16.1", "numeric", points=2, answer="sigma_x_mine", rtol=1e-6)
+def _():
+    from invpend import kalman as kf
+
+    return float(np.sqrt(kf.measurement_noise()[0, 0]))
+
+
+@exercise("16.2", "array", points=3, answer="M_mine", rtol=1e-5)
+def _():
+    from invpend import kalman as kf
+
+    A, B, _K, dt, _p, _o = _kalman_setup()
+    return kf.kalman_gain(A, B, dt)[0]
+
+
+@exercise("16.3", "array", points=3, answer="[tv_16_3, rms_16_3]", rtol=1e-6, reason="reason_16_3", reason_points=2)
+def _():
+    from invpend import kalman as kf, metrics as mt
+
+    A, B, K, dt, p_rig, rig_opts = _kalman_setup()
+    R = kf.measurement_noise(extra_std=rig_opts["noise"])
+    M = kf.kalman_gain(A, B, dt, R=R, Q=kf.process_noise(A, B, dt, 3.0))[0]
+    r = _sim("simulate")(p_rig, controller=kf.LQGController(A, B, K, dt, M=M, v_max=10.0), dt=dt, t_end=2.5,
+                         x0=(0, 0.05, 0, 0), seed=1, **rig_opts)
+    return np.array([mt.total_variation(r.v), np.sqrt(np.mean(r.theta[r.t >= 1.0] ** 2))])
+
+
+open_exercise("16.4", points=5)
+
+# --- 17 swing-up and catch -------------------------------------------------------------------
+
+
+def _swing_verdict(answer, params, rail, margin):
+    """Swing-up with the student's (a_max, centre_omega) from hanging at rest on ``params`` (its
+    own model), limit switches at ±rail: caught and held, peak |x| + margin within the rail."""
+    from invpend import swing_up as su
+
+    try:
+        a_max, w_c = (float(v) for v in answer)
+    except (TypeError, ValueError):
+        return False, "two numbers are asked: (a_max [m/s²], centre_omega [rad/s])"
+    if not (np.isfinite(a_max) and np.isfinite(w_c) and a_max > 0 and w_c > 0):
+        return False, "a_max and centre_omega must be positive numbers"
+    _p, opts = su.rig_options()
+    dt = paper.sampling_period()
+    ctrl = su.SwingUpController(params, paper.table2()[1].gains, dt, a_max=a_max, centre_omega=w_c)
+    r = _sim("simulate")(params, controller=ctrl, dt=dt, t_end=8.0, x0=(0, np.pi, 0, 0), seed=0,
+                         **dict(opts, rail=rail, end_stop=rail + 0.05))
+    m = su.catch_metrics(r, rail=rail)
+    if not m["success"]:
+        return False, f"not caught and held inside ±{rail:g} m within 8 s (peak |x| {m['peak_x']:.3f} m)"
+    if m["peak_x"] + margin > rail:
+        return False, f"peak |x| {m['peak_x']:.3f} m leaves less than {100 * margin:g} cm to the limit switches"
+    return True, f"correct: caught at {m['time_to_catch']:.2f} s, peak |x| {m['peak_x']:.3f} m"
+
+
+@exercise("17.1", "numeric", points=2, answer="thd_b_mine", rtol=1e-6)
+def _():
+    from invpend import swing_up as su
+
+    return su.power_balance(su.rig_options()[0])["theta_dot_bottom"]
+
+
+@exercise("17.2", "numeric", points=2, answer="eps_max_mine", rtol=1e-6)
+def _():
+    from invpend import swing_up as su
+
+    b = su.power_balance(su.rig_options()[0])
+    return b["max_input_W"] / b["theta_dot_bottom"] ** 2
+
+
+def _verdict_17_3(answer):
+    from invpend import swing_up as su
+
+    return _swing_verdict(answer, su.rig_options()[0], rail=0.25, margin=0.0)
+
+
+@exercise("17.3", "design", points=4, answer="design_17_3", verdict=_verdict_17_3, reason="reason_17_3", reason_points=2)
+def _():
+    return (2.5, 3.0)
+
+
+open_exercise("17.4", points=5)
+
 # --- L0 safety and calibration ---------------------------------------------------------------
 
 
@@ -831,23 +1018,32 @@ def _identified_AB(A, B):
     return A, B
 
 
+def _placed(poles, A, B):
+    """(K placing four valid poles for (A, B), None) or (None, what is wrong with the poles)."""
+    from invpend import design
+
+    try:
+        pl = np.asarray(poles, dtype=complex).ravel()
+    except (TypeError, ValueError):
+        return None, "four poles (numbers) are asked"
+    if pl.size != 4:
+        return None, f"four poles are asked, got {pl.size}"
+    if not np.all(np.isfinite(pl)):
+        return None, "a pole is NaN or infinite"
+    if not np.allclose(np.sort_complex(pl), np.sort_complex(pl.conj()), atol=1e-9):
+        return None, "complex poles must come in conjugate pairs (a real controller has real gains)"
+    if np.any(pl.real >= 0):
+        return None, "every pole must have a negative real part"
+    return design.place_gains(A, B, pl.real if np.all(pl.imag == 0) else pl), None
+
+
 def _verdict_L4_2(poles, A=None, B=None):
     from invpend import design
 
     A, B = _identified_AB(A, B)
-    try:
-        pl = np.asarray(poles, dtype=complex).ravel()
-    except (TypeError, ValueError):
-        return False, "four poles (numbers) are asked"
-    if pl.size != 4:
-        return False, f"four poles are asked, got {pl.size}"
-    if not np.all(np.isfinite(pl)):
-        return False, "a pole is NaN or infinite"
-    if not np.allclose(np.sort_complex(pl), np.sort_complex(pl.conj()), atol=1e-9):
-        return False, "complex poles must come in conjugate pairs (a real controller has real gains)"
-    if np.any(pl.real >= 0):
-        return False, "every pole must have a negative real part"
-    K = design.place_gains(A, B, pl.real if np.all(pl.imag == 0) else pl)
+    K, wrong = _placed(poles, A, B)
+    if wrong:
+        return False, wrong
     rho = _sim("spectral_radius")(A, B, K, paper.sampling_period(), velocity="difference")
     if rho >= 1:
         return False, f"the sampled loop is unstable at 3.66 ms (spectral radius {rho:.4f} ≥ 1)"
@@ -883,3 +1079,31 @@ def _(A=None, B=None):
 
 
 open_exercise("L5.3", points=4)
+
+# --- L6 swing-up -----------------------------------------------------------------------------
+
+
+def _identified(identified):
+    """The sheet's identified plant: the class's recordings, else the virtual rig's logs."""
+    if identified is None:
+        from invpend import estimation
+
+        return estimation.estimate_all_from_logs()
+    return identified
+
+
+@exercise("L6.1", "numeric", points=2, answer="thd_b", rtol=1e-6, givens=("identified",))
+def _(identified=None):
+    from invpend import swing_up as su
+
+    return su.power_balance(_identified(identified))["theta_dot_bottom"]
+
+
+def _verdict_L6_2(answer, identified=None):
+    return _swing_verdict(answer, _identified(identified), rail=0.30, margin=0.05)
+
+
+@exercise("L6.2", "design", points=4, answer="design_L6_2", givens=("identified",), verdict=_verdict_L6_2,
+          reason="reason_L6_2", reason_points=2)
+def _(identified=None):
+    return (3.0, 3.0)
