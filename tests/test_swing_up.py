@@ -89,6 +89,14 @@ def test_swing_up_in_simulate_with_the_rig_converters_and_rail():
     assert not su.catch_metrics(r, rail=0.9 * m["peak_x"])["success"]
 
 
+def test_rig_options_are_the_rig_loop_with_the_swing_up_channel():
+    p, opts = su.rig_options()
+    p0, base = kf.rig_loop_options()
+    assert p == p0 and opts["fall_angle"] is None
+    assert opts["adc"][0] == default_adc()[0] and opts["adc"][1] == su.swing_up_sensor() != default_adc()[1]
+    assert {k: v for k, v in opts.items() if k not in ("adc", "fall_angle")} == base
+
+
 def test_table1_pivot_friction_makes_swing_up_impossible():
     pb = su.power_balance(paper.table1())
     assert pb["loss_W"] > pb["max_input_W"]  # ε = 0.049: more lost at the bottom than the cart can put in
