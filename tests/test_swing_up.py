@@ -94,7 +94,7 @@ def test_rig_options_are_the_rig_loop_with_the_swing_up_channel():
     p0, base = kf.rig_loop_options()
     assert p == p0 and opts["fall_angle"] is None
     assert opts["adc"][0] == default_adc()[0] and opts["adc"][1] == su.swing_up_sensor() != default_adc()[1]
-    assert {k: v for k, v in opts.items() if k not in ("adc", "fall_angle")} == base
+    assert {k: v for k, v in opts.items() if k not in ("adc", "fall_angle")} == {k: v for k, v in base.items() if k != "adc"}
 
 
 def test_table1_pivot_friction_makes_swing_up_impossible():
