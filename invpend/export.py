@@ -90,7 +90,7 @@ def _intro_lines(c: ControllerConfig) -> list[str]:
         " * saturation and 12-bit converters. Python reference: invpend.controller.DigitalController;",
         " * tests/test_export.py checks that this code gives the same D/A words, sample by sample.",
         " *",
-        f" * Gains: {c.source or 'given by the user'}.",
+        f" * Gains: {_c_comment(c.source or 'given by the user')}.",
         *_stability_note(c),
         " *",
         " * Edit the numbers below for your rig (your calibration from lab sheet L0, your gains),",
@@ -479,10 +479,26 @@ def render_source(config: ControllerConfig) -> str:
     return _SOURCE.replace("@SOURCE@", SOURCE_NAME).replace("@HEADER@", HEADER_NAME).replace("@VERSION@", __version__)
 
 
-def _c_string(text: str) -> str:
-    """``text`` as the inside of a C string literal (ASCII; backslash and double quote escaped)."""
+def _plain(text: str) -> str:
+    """``text`` as one line of printable ASCII: other characters as ``?``, control characters
+    (newlines, tabs) as spaces."""
     text = text.encode("ascii", "replace").decode("ascii")
-    return text.replace("\\", "\\\\").replace('"', '\\"')
+    return "".join(ch if " " <= ch <= "~" else " " for ch in text)
+
+
+def _c_string(text: str) -> str:
+    """``text`` as the inside of a C89 string literal: :func:`_plain`, with backslash, double quote
+    and question mark escaped (so that no ``??/`` trigraph forms)."""
+    return _plain(text).replace("\\", "\\\\").replace('"', '\\"').replace("?", "\\?")
+
+
+def _c_comment(text: str) -> str:
+    """``text`` inside a C block comment: :func:`_plain`, in which no ``*/`` ends the comment,
+    no ``/*`` opens another and no ``??`` forms a trigraph."""
+    text = _plain(text)
+    while "*/" in text or "/*" in text or "??" in text:
+        text = text.replace("*/", "* /").replace("/*", "/ *").replace("??", "? ?")
+    return text
 
 
 def export_controller(out_dir: Path, case: int = 2, dt: float | None = None, force: bool = False,

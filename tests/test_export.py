@@ -303,3 +303,25 @@ def test_controller_law_in_the_simulation_balances_and_replays():
     assert np.array_equal(replay(tr), tr.dac_words)
     # the voltage the plant got is the D/A word's voltage
     assert np.allclose(res.v, tr.v)
+
+
+@needs_cc
+def test_source_text_cannot_break_the_c(tmp_path):
+    """``source=`` lands in a C comment and a C string: a ``*/``, quotes, a backslash, a trigraph,
+    a newline and non-ASCII text compile cleanly and read back as one printable line; written raw
+    into the comment, the same text breaks the compilation."""
+    odd = 'pole set */ x = 1; "quoted" back\\slash ??/ /* θ\nnext'
+    paths = export_controller(tmp_path / "out", gains=_placed_gains(2), source=odd)
+    show = tmp_path / "show.c"
+    show.write_text(f'#include <stdio.h>\n#include "{HEADER_NAME}"\nint main(void)\n{{\n    puts(INVPEND_GAINS_SOURCE);\n'
+                    "    return 0;\n}\n")
+    exe = tmp_path / "show"
+    res = subprocess.run([CC, "-std=c89", "-Wall", "-I", str(paths[0].parent), str(show), "-o", str(exe)],
+                         capture_output=True, text=True)
+    assert res.returncode == 0 and "warning" not in res.stderr, res.stderr
+    shown = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+    assert shown == 'pole set */ x = 1; "quoted" back\\slash ??/ /* ? next\n'
+    _compile(paths[0].parent, tmp_path)  # the controller itself compiles without a warning
+    raw = tmp_path / "raw.c"
+    raw.write_text(f"/* Gains: {odd}. */\nint main(void)\n{{\n    return 0;\n}}\n")
+    assert subprocess.run([CC, "-std=c89", str(raw), "-o", str(tmp_path / "raw")], capture_output=True).returncode != 0
