@@ -51,7 +51,8 @@ def _student_version(args) -> int:
 def _export_controller(args) -> int:
     from .export import export_controller
 
-    for path in export_controller(Path(args.out_dir), case=args.case, dt=args.dt, force=args.force):
+    for path in export_controller(Path(args.out_dir), case=args.case, dt=args.dt, force=args.force,
+                                  estimator=args.estimator):
         print(path)
     return 0
 
@@ -107,6 +108,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--case", type=int, default=2, help="Table 2 case whose gains to use (default 2)")
     p.add_argument("--dt", type=float, default=None,
                    help="sampling period [s] (default: the paper's, invpend.paper.sampling_period())")
+    p.add_argument("--estimator", choices=("differences", "kalman"), default="differences",
+                   help="velocities by backward differences (default, section 6) or a steady-state Kalman filter "
+                        "(writes invpend_kalman.c as well)")
     p.add_argument("--force", action="store_true", help=_FORCE)
     p.set_defaults(func=_export_controller)
 

@@ -39,16 +39,17 @@ def _run_c(exe, x_words, theta_words):
     return np.array([int(s) for s in res.stdout.split()], dtype=np.int64)
 
 
-def _closed_loop_words(config, n, x0, seed=0, kick_at=None):
+def _closed_loop_words(config, n, x0, seed=0, kick_at=None, ctl=None):
     """Simulate the linear Table 1 plant (exact ZOH, independent of invpend.simulate) with the
-    Python controller in the loop; return the A/D word sequences and the D/A words it produced."""
+    Python controller (``ctl.step(x_word, theta_word) -> D/A word``, default DigitalController) in
+    the loop; return the A/D word sequences and the D/A words it produced."""
     A, B = invpend.linear_model(paper.table1())
     M = np.zeros((5, 5))
     M[:4, :4], M[:4, 4:] = A, B
     E = expm(M * config.dt)
     Ad, Bd = E[:4, :4], E[:4, 4:]
     rng = np.random.default_rng(seed)
-    ctl = DigitalController(config)
+    ctl = DigitalController(config) if ctl is None else ctl
     s = np.array(x0, dtype=float)
     xw, tw, out = [], [], []
     for k in range(n):
@@ -325,3 +326,75 @@ def test_source_text_cannot_break_the_c(tmp_path):
     raw = tmp_path / "raw.c"
     raw.write_text(f"/* Gains: {odd}. */\nint main(void)\n{{\n    return 0;\n}}\n")
     assert subprocess.run([CC, "-std=c89", str(raw), "-o", str(tmp_path / "raw")], capture_output=True).returncode != 0
+
+
+class _KalmanReference:
+    """The exported Kalman loop in Python: the converters and guard of DigitalController, then the
+    LQGController's step on (x - x_ref, theta), the saturation and the D/A word (as invpend_step)."""
+
+    def __init__(self, config, filt):
+        self.c, self.filt, self.stopped = config, filt, False
+        filt.reset()
+
+    def step(self, x_word, theta_word):
+        c = self.c
+        x = c.x_channel.gain * (adc_volts(c.adc, x_word) - c.x_channel.zero_volts)
+        th = c.theta_channel.gain * (adc_volts(c.adc, theta_word) - c.theta_channel.zero_volts)
+        if self.stopped or abs(x) > c.x_stop or abs(th) > c.theta_stop:
+            self.stopped, v = True, 0.0
+        else:
+            v = min(max(self.filt.step((x - c.x_ref, th)), -c.v_limit), c.v_limit)
+        return dac_word(c.dac, v)
+
+
+@needs_cc
+def test_kalman_export_matches_the_python_filter_word_for_word(tmp_path):
+    """``export-controller --estimator kalman``: the C (controller and filter, compiled together)
+    gives the D/A words of the Python LQGController in the loop, over a closed-loop run that
+    saturates, a tap, and the guard's trip at the end."""
+    from invpend.export import KALMAN_NAME, kalman_controller
+
+    out = tmp_path / "out"
+    res = subprocess.run([sys.executable, "-m", "invpend", "export-controller", str(out), "--estimator", "kalman"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert "#define INVPEND_KALMAN 1" in (out / HEADER_NAME).read_text() and (out / KALMAN_NAME).is_file()
+    # the same export from Python, on the Table 1 plant with gains placed for it (stable in the loop)
+    cfg = ControllerConfig(gains=_placed_gains(2), dt=0.00366, x_ref=0.01, source="case 2 placed for Table 1")
+    paths = export_controller(out, gains=cfg.gains, x_ref=0.01, source=cfg.source, estimator="kalman",
+                              model=paper.table1())
+    assert [p.name for p in paths] == [HEADER_NAME, SOURCE_NAME, KALMAN_NAME]
+    exe = tmp_path / "ctl"
+    cmd = [CC, "-std=c89", "-Wall", "-O2", "-ffp-contract=off", "-DINVPEND_STDIO_MAIN", str(out / SOURCE_NAME),
+           str(out / KALMAN_NAME), "-o", str(exe), "-lm"]
+    comp = subprocess.run(cmd, capture_output=True, text=True)
+    assert comp.returncode == 0 and "warning" not in comp.stderr, comp.stderr
+    ref = _KalmanReference(cfg, kalman_controller(cfg, paper.table1()))
+    xw, tw, py = _closed_loop_words(cfg, 2000, x0=[0.05, 0.15, 0.0, 0.0], kick_at=1000, ctl=ref)
+    top = 2**cfg.adc.bits - 1  # then θ far past the guard for 20 samples
+    xw, tw = np.append(xw, [xw[-1]] * 20), np.append(tw, [top] * 20)
+    py = np.append(py, [ref.step(xw[-1], top) for _ in range(20)])
+    c_words = _run_c(exe, xw, tw)
+    assert np.array_equal(c_words, py)
+    volts = np.array([cfg.dac.to_volts(w) for w in py])
+    assert np.max(np.abs(volts)) > 0.99 * cfg.v_limit and np.all(volts[-20:] == 0.0)  # it saturates; the guard trips
+    # the flip side: the differences' controller gives other words on the same A/D words
+    assert not np.array_equal(DigitalController(cfg).run(xw, tw), py)
+
+
+def test_kalman_export_refuses_what_it_cannot_do(tmp_path):
+    with pytest.raises(ValueError, match="estimator must be one of"):
+        export_controller(tmp_path, estimator="observer")
+    with pytest.raises(ValueError, match="without a gain boost"):
+        export_controller(tmp_path, estimator="kalman", boost=2.0)
+    with pytest.raises(ValueError, match="needs estimator='kalman'"):
+        export_controller(tmp_path, model=paper.table1())
+    with pytest.raises(ValueError, match="model must be a PendulumParams"):
+        export_controller(tmp_path, estimator="kalman", model="table 1")
+    assert not any(tmp_path.iterdir())  # nothing written
+    export_controller(tmp_path, estimator="kalman")
+    from invpend.export import KALMAN_NAME
+
+    (tmp_path / KALMAN_NAME).write_text("/* edited by hand */\n")
+    with pytest.raises(FileExistsError, match=KALMAN_NAME):  # never overwrites a file it did not write
+        export_controller(tmp_path, estimator="kalman")

@@ -141,7 +141,7 @@ def test_c_source_matches_the_controller_object(tmp_path):
     src = tmp_path / "kalman.c"
     src.write_text(kf.render_c_source(ctrl), encoding="utf-8")
     exe = tmp_path / "kalman"
-    subprocess.run([cc, "-std=c89", "-O2", "-ffp-contract=off", "-DINVPEND_STDIO_MAIN", str(src), "-o", str(exe)],
+    subprocess.run([cc, "-std=c89", "-O2", "-ffp-contract=off", "-DINVPEND_KALMAN_STDIO_MAIN", str(src), "-o", str(exe)],
                    check=True)
     # measurements of a run of the 12-bit loop (so the command saturates at first)
     p, opts = kf.rig_loop_options()
