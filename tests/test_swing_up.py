@@ -136,6 +136,4 @@ def test_bad_input(kwargs, match):
 def test_the_lessons_beyond_the_paper_are_names_of_the_package():
     for name, module in (("swing_up", su), ("kalman", kf)):
         assert name in dir(invpend) and getattr(invpend, name) is module
-    import invpend.robustness
-
     assert invpend.robustness.__name__ == "invpend.robustness" and "robustness" in invpend.__all__
