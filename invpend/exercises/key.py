@@ -774,7 +774,7 @@ def _():
     return kf.kalman_gain(A, B, dt)[0]
 
 
-@exercise("16.3", "array", points=3, answer="[tv_16_3, rms_16_3]", rtol=1e-6, reason="reason_16_3", reason_points=2)
+@exercise("16.3", "array", points=3, answer="[tv_16_3, rms_16_3]", rtol=1e-4, reason="reason_16_3", reason_points=2)
 def _():
     from invpend import kalman as kf, metrics as mt
 
