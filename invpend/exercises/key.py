@@ -3,11 +3,11 @@
 To add an exercise, add one decorated function here (and, for a new notebook, one line in
 ``core.NOTEBOOKS``)::
 
-    @exercise("15.1", "numeric", points=2, answer="margin_15_1", rtol=1e-6)
+    @exercise("15.3", "numeric", points=2, answer="dm_mine", rtol=1e-6)
     def _():
-        return robustness.gain_margin(...)
+        return rb.loop_margins(A, B, K).delay_margin
 
-    open_exercise("15.4", points=4)      # and its model answer and rubric in the marking guide
+    open_exercise("16.4", points=5)      # and its model answer and rubric in the marking guide
 
 Nothing here is a number typed in to match a notebook: the inputs of an exercise are those
 its statement gives (a 1.05 s period, a 40 % overshoot), and everything else comes from the
