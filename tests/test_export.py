@@ -400,3 +400,18 @@ def test_kalman_export_refuses_what_it_cannot_do(tmp_path):
     (tmp_path / KALMAN_NAME).write_text("/* edited by hand */\n")
     with pytest.raises(FileExistsError, match=KALMAN_NAME):  # never overwrites a file it did not write
         export_controller(tmp_path, estimator="kalman")
+
+
+def test_exported_filter_has_the_noise_of_the_exported_converters():
+    """With the course's converters and calibration the exported filter is notebook 16's default
+    (R = q²/12 of invpend.simulation.default_adc); a coarser angle channel changes its gain."""
+    from invpend import kalman as kf
+    from invpend.export import kalman_controller
+    from invpend.table2 import design_plant
+
+    cfg = ControllerConfig.from_table2(2)
+    A, B = invpend.linear_model(design_plant().params)
+    M_default = kf.kalman_gain(A, B, cfg.dt)[0]
+    assert np.allclose(kalman_controller(cfg).M, M_default, rtol=1e-9, atol=0)
+    coarse = dataclasses.replace(cfg, theta_channel=LinearCalibration(4 * cfg.theta_channel.gain, 0.0, "theta", "rad"))
+    assert not np.allclose(kalman_controller(coarse).M, M_default, rtol=1e-3, atol=0)
