@@ -6,8 +6,9 @@
 # The two Pythons come from pyproject.toml (requires-python and the newest "Python :: 3.N"
 # classifier). A Python this machine does not have is reported and fails the run: a supported
 # Python that nothing tested is a claim, not a fact. Fresh venvs each run, installed with uv
-# (about ten times less CPU than pip here); tests that execute notebooks are skipped
-# (.ci/no_kernels.py): the main run executes every notebook.
+# (about ten times less CPU than pip here). The two test runs go side by side, one process each;
+# tests that execute notebooks and a few whose cost is tooling, not the package, are skipped
+# (.ci/other_pythons.py says which and why): the main run does all of them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 UV_VERSION=0.13.15
@@ -60,7 +61,7 @@ uv="$work/tool/bin/uv"
 echo "== other Pythons: oldest $OLDEST with the lower bounds, newest $NEWEST with the pins (uv $UV_VERSION, ${SECONDS}s)"
 
 failed=()
-run() {  # label, X.Y, install arguments...
+install() {  # label, X.Y, install arguments...: a fresh venv at $work/label
     local label=$1 v=$2; shift 2
     local py t0=$SECONDS
     py=$(find_python "$v")
@@ -71,20 +72,35 @@ run() {  # label, X.Y, install arguments...
     echo "== $label: $py ($("$py" -c 'import sys; print(sys.version.split()[0])'))"
     local venv="$work/$label"
     if ! { "$uv" venv -q -p "$py" "$venv" && VIRTUAL_ENV="$venv" "$uv" pip install -q "$@"; }; then
-        failed+=("$label: install failed"); return
+        failed+=("$label: install failed"); rm -rf "$venv"; return
     fi
     echo "   installed in $((SECONDS - t0))s: $(VIRTUAL_ENV="$venv" "$uv" pip freeze 2>/dev/null |
         grep -iE '^(numpy|scipy|sympy|control|matplotlib|pytest|ipykernel|nbconvert)==' | tr '\n' ' ')"
-    local t1=$SECONDS
-    if ! PYTHONPATH=.ci "$venv/bin/python" -m pytest tests -q -o addopts= -p no:cacheprovider -p no:nbval \
-            -p no_kernels -n auto --dist loadfile --disable-warnings; then
-        failed+=("$label: tests failed")
-    fi
-    echo "   tests in $((SECONDS - t1))s; $label in $((SECONDS - t0))s"
 }
 
-run oldest "$OLDEST" --only-binary :all: -c "$work/lowest.txt" -e ".[test]"
-run newest "$NEWEST" -r "$work/pins.txt" -e ".[test]"
+install oldest "$OLDEST" --only-binary :all: -c "$work/lowest.txt" -e ".[test]"
+install newest "$NEWEST" -r "$work/pins.txt" -e ".[test]"
+
+# the two test runs side by side, one process each: the two cores stay busy to the end
+t1=$SECONDS
+labels=()
+for label in oldest newest; do
+    [ -x "$work/$label/bin/python" ] || continue
+    labels+=("$label")
+    ( s=$SECONDS
+      PYTHONPATH=.ci "$work/$label/bin/python" -m pytest tests -q -o addopts= -p no:cacheprovider -p no:nbval \
+          -p other_pythons -n 0 --disable-warnings -rs > "$work/$label.log" 2>&1
+      echo $? > "$work/$label.rc"; echo $((SECONDS - s)) > "$work/$label.s" ) &
+done
+wait
+for label in "${labels[@]}"; do
+    echo "== $label: tests"
+    grep -vE '^SKIPPED \[' "$work/$label.log" | tail -n 25
+    echo "   skipped: $(grep -cE '^SKIPPED \[' "$work/$label.log") reasons (see .ci/other_pythons.py)"
+    [ "$(cat "$work/$label.rc")" = 0 ] || failed+=("$label: tests failed")
+    echo "   tests in $(cat "$work/$label.s")s"
+done
+echo "   both test runs in $((SECONDS - t1))s"
 
 echo "== other Pythons: ${SECONDS}s in all"
 if [ ${#failed[@]} -gt 0 ]; then
