@@ -151,6 +151,9 @@ def _from_control(K_control) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- pole placement
 
+#: place_gains refuses gains whose rounding-error bound exceeds this relative error.
+GAIN_ERROR_LIMIT = 1e-6
+
 
 def _controller_hessenberg(A, b):
     """Orthogonal T with T^T b = beta e1 and H = T^T A T upper Hessenberg (controller-Hessenberg form)."""
@@ -178,6 +181,31 @@ def _controllability_margin(A, b):
     return min(sub)
 
 
+def _pole_factors(poles):
+    """phi(s) = prod (s - p_i) as real factors: (p, 1) for a real pole, (p, 2) for the pair p, conj(p)."""
+    n = len(poles)
+    done = np.zeros(n, dtype=bool)
+    factors = []
+    for i, p in enumerate(poles):
+        if done[i]:
+            continue
+        done[i] = True
+        if p.imag != 0:
+            done[next(k for k in range(n) if not done[k] and poles[k] == np.conj(p))] = True
+        factors.append((p, 1 if p.imag == 0 else 2))
+    return factors
+
+
+def _scaled_hessenberg(A, b, poles):
+    """The controller-Hessenberg form, sigma, and H and the poles divided by sigma: the power of
+    two just above max(||H||, |p|), so that phi(H / sigma) stays of order one whatever the size
+    of the poles, and the scaling itself is exact (no rounding)."""
+    T, H, beta = _controller_hessenberg(A, b)
+    top = max(np.linalg.norm(H, 2), float(np.max(np.abs(poles))))
+    sigma = math.ldexp(1.0, math.frexp(top)[1]) if top > 0 else 1.0
+    return T, H, beta, sigma, H / sigma, poles / sigma
+
+
 def _ackermann_hessenberg(A, b, poles):
     """Single-input pole placement (Ackermann's formula) in controller-Hessenberg coordinates.
 
@@ -185,48 +213,68 @@ def _ackermann_hessenberg(A, b, poles):
     Hessenberg, so the controllability matrix is upper triangular with diagonal
     beta, beta h21, beta h21 h32, ...; the last row of its inverse is e_n^T / (beta prod h).
     Ackermann's formula then gives the paper's gain (v = K z) without inverting anything:
-    K_z = -e_n^T phi(H) / (beta prod h), phi(s) = prod (s - p_i), evaluated as a product of
-    real linear and quadratic factors acting on a row vector. Back to x: K = K_z T^T.
+    K_z = -e_n^T phi(H) / (beta prod h), phi(s) = prod (s - p_i), evaluated on H / sigma as a
+    product of real linear and quadratic factors acting on a row vector, then scaled back:
+    K_z = -sigma e_n^T phi(H / sigma) / (beta prod (h / sigma)). Back to x: K = K_z T^T.
+    Gains too large for a float come out infinite.
+    """
+    T, H, beta, sigma, Hs, ps = _scaled_hessenberg(A, b, poles)
+    row = np.zeros(A.shape[0])
+    row[-1] = 1.0
+    for p, degree in _pole_factors(ps):
+        if degree == 1:
+            row = row @ Hs - p.real * row
+        else:
+            rH = row @ Hs
+            row = rH @ Hs - 2.0 * p.real * rH + abs(p) ** 2 * row
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        Kz = -row / (beta * np.prod(np.diag(Hs, -1))) * sigma
+        return Kz @ T.T
+
+
+def _gain_error_bound(A, b, poles):
+    """First-order bound on the relative error ||dK|| / ||K|| of :func:`_ackermann_hessenberg`.
+
+    With F_j the real factors of phi(H) (H - p I, or H^2 - 2 Re p H + |p|^2 I for a pair), the
+    bound is n eps times the sum of two parts: (i) a backward error of eps ||H|| in H (the
+    Hessenberg reduction and the rounding of each factor) carried through e_n^T F_1 ... F_m,
+    sum_j ||e_n^T F_1..F_(j-1)|| deg_j (||H|| + |p_j|)^deg_j ||F_(j+1)..F_m|| / ||e_n^T phi(H)||;
+    (ii) the condition of the triangular controllability matrix,
+    sum_k prod_(i<=k) ||A|| / |h_(i+1,i)|, which is how far a perturbation of A of size
+    eps ||A|| moves the gains of a nearly uncontrollable pair. Checked against exact rational
+    Ackermann in the tests.
     """
     n = A.shape[0]
-    T, H, beta = _controller_hessenberg(A, b)
-    row = np.zeros(n)
-    row[-1] = 1.0
-    done = np.zeros(n, dtype=bool)
-    for i, p in enumerate(poles):
-        if done[i]:
-            continue
-        done[i] = True
-        if p.imag == 0:
-            row = row @ H - p.real * row
-        else:
-            j = next(k for k in range(n) if not done[k] and poles[k] == np.conj(p))
-            done[j] = True
-            rH = row @ H
-            row = rH @ H - 2.0 * p.real * rH + abs(p) ** 2 * row
-    denom = beta * np.prod(np.diag(H, -1))
-    Kz = -row / denom
-    return Kz @ T.T
-
-
-def _eig_mismatch(A, B, K, poles):
-    """Largest |eig(A + B K) - pole| / max(1, |pole|) after optimal one-to-one matching."""
-    from scipy.optimize import linear_sum_assignment
-
-    eig = np.linalg.eigvals(A + B @ K[None, :])
-    cost = np.abs(eig[:, None] - poles[None, :]) / np.maximum(1.0, np.abs(poles))[None, :]
-    r, c = linear_sum_assignment(cost)
-    return float(cost[r, c].max())
+    _, H, _, _, Hs, ps = _scaled_hessenberg(A, b, poles)
+    eye = np.eye(n)
+    factors = [(Hs - p.real * eye if deg == 1 else Hs @ Hs - 2.0 * p.real * Hs + abs(p) ** 2 * eye,
+                abs(p), deg) for p, deg in _pole_factors(ps)]
+    lefts, row = [], eye[-1]
+    for F, _, _ in factors:
+        lefts.append(np.linalg.norm(row))
+        row = row @ F
+    rights, R = [], eye
+    for F, _, _ in reversed(factors):
+        rights.append(np.linalg.norm(R, 2))
+        R = F @ R
+    h_norm = np.linalg.norm(Hs, 2)
+    carried = sum(left * deg * (h_norm + p) ** deg * right
+                  for left, (_, p, deg), right in zip(lefts, factors, reversed(rights)))
+    with np.errstate(over="ignore", divide="ignore"):
+        ctrb = np.sum(np.cumprod(np.linalg.norm(A, 2) / np.abs(np.diag(H, -1))))
+        return float(n * np.finfo(float).eps * (carried / np.linalg.norm(row) + ctrb + n))
 
 
 def place_gains(A, B, poles) -> np.ndarray:
     """State-feedback gain K of eq. (38), v = K x, with eig(A + B K) = poles, eqs. (39)-(40).
 
-    For distinct poles this is python-control's ``place`` (sign converted to the paper's v = K x).
-    For repeated or nearly repeated poles (which ``place`` refuses) and as a fallback, it uses
     Ackermann's formula evaluated in controller-Hessenberg coordinates, an orthogonal change of
     basis that makes the controllability matrix triangular (see :func:`_ackermann_hessenberg`);
-    this avoids inverting the controllability matrix as ``control.acker`` does.
+    this avoids inverting the controllability matrix as ``control.acker`` does, accepts repeated
+    poles (which ``control.place`` refuses), and stays accurate for poles far from the plant's
+    own scale (``control.place`` returns gains of the wrong sign for the paper's plant with poles
+    near -1e6). The gains are returned only when a first-order rounding-error bound
+    (:func:`_gain_error_bound`) is at most ``GAIN_ERROR_LIMIT`` relative.
 
     Parameters
     ----------
@@ -246,8 +294,9 @@ def place_gains(A, B, poles) -> np.ndarray:
     ------
     ValueError
         If A is not square or not finite, B is not a single finite column of matching length,
-        the number of poles is not n, the poles are not closed under conjugation, or (A, B) is
-        not controllable.
+        the number of poles is not n, the poles are not closed under conjugation, (A, B) is
+        not controllable, the gains overflow a float, or they are too ill-conditioned for
+        floating point (error bound above ``GAIN_ERROR_LIMIT``).
     """
     A = _square("A", A)
     n = A.shape[0]
@@ -257,20 +306,16 @@ def place_gains(A, B, poles) -> np.ndarray:
     if margin < 1e-10:
         raise ValueError(f"(A, B) must be controllable; its controller-Hessenberg form has a relative "
                          f"subdiagonal of {margin:.2g} (numerically zero), so some mode cannot be moved")
-    scale = max(1.0, float(np.max(np.abs(p))))
-    gaps = np.abs(p[:, None] - p[None, :])
-    np.fill_diagonal(gaps, np.inf)
-    K_ack = _ackermann_hessenberg(A, B, p)
-    if gaps.min() > 1e-6 * scale:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                K_pl = _from_control(ct.place(A, B, p))
-        except (ValueError, np.linalg.LinAlgError):
-            return K_ack
-        if _eig_mismatch(A, B, K_pl, p) <= _eig_mismatch(A, B, K_ack, p):
-            return K_pl
-    return K_ack
+    K = _ackermann_hessenberg(A, B, p)
+    if not np.all(np.isfinite(K)):
+        raise ValueError(f"poles too far from the plant's scale: the gains overflow a float "
+                         f"(largest |pole| {np.max(np.abs(p)):.3g})")
+    bound = _gain_error_bound(A, B, p)
+    if not bound <= GAIN_ERROR_LIMIT:
+        raise ValueError(f"poles give gains too ill-conditioned for floating point: their relative "
+                         f"error may reach {bound:.2g} (limit {GAIN_ERROR_LIMIT:g}); (A, B) is nearly "
+                         f"uncontrollable or the poles are far from its scale")
+    return K
 
 
 def closed_loop_poles(A, B, K) -> np.ndarray:

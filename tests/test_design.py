@@ -1,5 +1,7 @@
 """Tests of invpend.design: pole placement in the paper's sign convention, observers, LQR, Table 2 fits."""
 
+import warnings
+
 import control as ct
 import numpy as np
 import pytest
@@ -181,6 +183,105 @@ def test_place_gains_bad_input(A, B, poles, words):
         d.place_gains(A1, B1, poles)
 
 
+# ----------------------------------------------------------------------------- place_gains against exact arithmetic
+
+
+def exact_ackermann(A, B, poles):
+    """Ackermann's formula K = -e_n^T C^-1 phi(A) in SymPy rationals: the float A, B and poles taken
+    as exact, phi built from the poles' real factors, so the only rounding is the final float()."""
+    n = A.shape[0]
+    As = sp.Matrix(n, n, lambda i, j: sp.Rational(A[i, j]))
+    col = sp.Matrix(n, 1, lambda i, j: sp.Rational(np.ravel(B)[i]))
+    cols = [col]
+    for _ in range(n - 1):
+        cols.append(As * cols[-1])
+    ctrb = sp.Matrix.hstack(*cols)
+    eye = sp.eye(n)
+    phi = eye
+    for p, degree in d._pole_factors(np.asarray(poles, dtype=complex)):
+        a, b = sp.Rational(p.real), sp.Rational(p.imag)
+        phi = phi * ((As - a * eye) if degree == 1 else (As * As - 2 * a * As + (a * a + b * b) * eye))
+    last_row = ctrb.T.LUsolve(sp.Matrix.eye(n)[:, n - 1]).T
+    return -np.array([float(k) for k in last_row * phi])
+
+
+def relative_error(K, K_exact):
+    scale = np.max(np.abs(K_exact))  # gains up to 1e200 would overflow in the squares of the norm
+    return np.linalg.norm((K - K_exact) / scale) / np.linalg.norm(K_exact / scale)
+
+
+def nearly_uncontrollable(rng, subdiagonal):
+    """A random 4-state pair whose controller-Hessenberg form has the given subdiagonal (in a
+    random orthogonal basis), so the controllability matrix has condition about 1 / prod(sub)."""
+    H = np.triu(rng.normal(size=(4, 4)), -1)
+    H[[1, 2, 3], [0, 1, 2]] = subdiagonal
+    Q, _ = np.linalg.qr(rng.normal(size=(4, 4)))
+    return Q @ H @ Q.T, Q[:, :1]
+
+
+@pytest.mark.parametrize("scale", [1e-3, 1.0, 1e3, 1e6, 1e9, 1e20, 1e50])
+def test_place_gains_exact_for_the_plant_at_every_pole_scale(scale):
+    """Table 2's case 2 poles times ``scale``: the gains to 1e-12 of exact Ackermann, and so of the
+    right sign (python-control's place, the route used before, is off by 1.0 at 1e6: shown below)."""
+    A, B = linear_model(paper.table1())
+    poles = np.asarray(paper.table2()[1].poles) * scale
+    K_exact = exact_ackermann(A, B, poles)
+    K = d.place_gains(A, B, poles)
+    assert relative_error(K, K_exact) < 1e-12
+    assert relative_error(K, K_exact) <= d._gain_error_bound(A, B, d._conjugate_closed(poles, 4))
+
+
+def test_the_exact_comparison_catches_the_wrong_sign_of_python_control_place():
+    A, B = linear_model(paper.table1())
+    poles = np.asarray(paper.table2()[1].poles) * 1e6
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        K_place = -np.asarray(ct.place(A, B, poles)).ravel()
+    assert relative_error(K_place, exact_ackermann(A, B, poles)) > 0.5
+
+
+def test_place_gains_error_bound_holds_on_random_plants():
+    """Random plants with entries over six decades and poles over five: the relative error against
+    exact Ackermann never exceeds the bound, and the gains returned are right to the limit."""
+    rng = np.random.default_rng(41)
+    for _ in range(12):
+        n = int(rng.integers(2, 6))
+        A = rng.normal(size=(n, n)) * 10.0 ** rng.uniform(-3, 3, size=(n, n))
+        B = rng.normal(size=(n, 1))
+        poles = random_poles(rng, n) * 10.0 ** rng.uniform(-2, 3)
+        try:
+            K = d.place_gains(A, B, poles)
+        except ValueError as err:
+            assert "poles" in str(err) or "controllable" in str(err)
+            continue
+        err = relative_error(K, exact_ackermann(A, B, poles))
+        assert err <= d._gain_error_bound(A, B, d._conjugate_closed(poles, n)) <= d.GAIN_ERROR_LIMIT
+
+
+def test_place_gains_refuses_gains_that_overflow():
+    A, B = linear_model(paper.table1())
+    poles = np.asarray(paper.table2()[1].poles)
+    assert np.all(np.isfinite(d.place_gains(A, B, poles * 1e50)))  # |K| about 1e200: still a float
+    for scale in (1e100, 1e300):
+        with pytest.raises(ValueError, match="^poles .*overflow"):
+            d.place_gains(A, B, poles * scale)
+
+
+def test_place_gains_refuses_ill_conditioned_gains_and_they_were_wrong():
+    """Subdiagonals 1e-6 (controllability matrix condition about 1e18, though no single subdiagonal
+    is below the 1e-10 controllability threshold): refused, and the float gains are indeed far
+    from exact. Subdiagonals 1e-2 (condition about 1e6): accepted and right."""
+    rng = np.random.default_rng(3)
+    poles = [-1.0, -2.0, -3.0, -4.0]
+    A, B = nearly_uncontrollable(rng, 1e-6)
+    with pytest.raises(ValueError, match="^poles .*ill-conditioned"):
+        d.place_gains(A, B, poles)
+    K_float = d._ackermann_hessenberg(A, B, d._conjugate_closed(poles, 4))
+    assert relative_error(K_float, exact_ackermann(A, B, poles)) > d.GAIN_ERROR_LIMIT
+    A, B = nearly_uncontrollable(rng, 1e-2)
+    assert relative_error(d.place_gains(A, B, poles), exact_ackermann(A, B, poles)) < d.GAIN_ERROR_LIMIT
+
+
 def test_closed_loop_poles_sorted_and_equal_to_eig():
     A, B = linear_model(paper.table1())
     K = paper.table2()[0].gains
@@ -338,7 +439,7 @@ def test_quadratic_cost_matches_integral_and_lqr_is_minimal():
 
 
 def test_hessenberg_ackermann_route_on_distinct_poles():
-    """The fallback route alone (used for repeated poles) against python-control's place."""
+    """The Hessenberg route against python-control's place on well-conditioned problems."""
     rng = np.random.default_rng(12)
     for _ in range(30):
         n = int(rng.integers(2, 6))
