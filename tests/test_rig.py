@@ -2,6 +2,7 @@
 
 import math
 import os
+import re
 
 import numpy as np
 import pytest
@@ -446,3 +447,28 @@ def test_reduced_equations_are_the_limits_of_the_full_nonlinear_plant():
     sol = solve_ivp(lambda t, s: nonlinear_dynamics(s, 2.0, light), (0, 1.0), [-0.4, math.pi, 0, 0],
                     t_eval=c["t"], rtol=1e-11, atol=1e-13, method="DOP853")
     assert np.max(np.abs(sol.y[0] - c["x"])) < 1e-8
+
+
+def test_odd_header_text_round_trips(tmp_path):
+    """Colons, '#', commas, non-ASCII and blank notes lines all read back as written."""
+    header = _step_header(notes="one: with a colon\n# not a comment\n\nlast ☃", user_größe="a: b # c",
+                          **{"user_note#1": "x,y; ü 温度", "user_a b": ":"}, rig="Prüfstand #2: links")
+    p = write_log(tmp_path / "odd.csv", header, _step_columns())
+    assert read_log(p).header == {**header, "format_version": 1}
+    q = write_log(tmp_path / "again.csv", read_log(p).header, _step_columns())
+    assert p.read_bytes() == q.read_bytes()
+
+
+def test_header_text_that_would_not_round_trip_is_refused(tmp_path):
+    # the reason: such a line reads back as something else
+    text = GOOD.replace("# step_m: 0.08\n", "# step_m: 0.08\n# user_a:b: c\n")
+    assert read_log(_write_text(tmp_path, text)).header["user_a"] == "b: c"
+    cols = _step_columns()
+    refused = [({"user_a:b": "c"}, "user_a:b"), ({"user_a\nb": "c"}, "user_a"), ({"user_a ": "c"}, "user_a "),
+               ({3: "c"}, "keys must be str"), ({"user_x": "a\nb"}, "user_x"), ({"user_x": "a\u2028b"}, "user_x"),
+               ({"user_x": "a\x85b"}, "user_x"), ({"rig": " leading"}, "rig"), ({"notes": "a\r\nb"}, "notes"),
+               ({"notes": "a\n b"}, "notes")]
+    for extra, words in refused:
+        with pytest.raises(ValueError, match=re.escape(words)):
+            write_log(tmp_path / "refused.csv", {**_step_header(), **extra}, cols)
+    assert not (tmp_path / "refused.csv").exists()

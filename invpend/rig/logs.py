@@ -595,11 +595,30 @@ def read_header(path) -> tuple[dict, tuple]:
 # Writer
 # ----------------------------------------------------------------------------------------------
 
-def _format_value(key, value):
-    if key not in HEADER_KEYS and not key.startswith("user_"):
-        close = difflib.get_close_matches(str(key), list(HEADER_KEYS), n=1)
+def _one_line(text: str) -> bool:
+    """True if ``text`` reads back as itself from one header line: no line break of any kind
+    (``str.splitlines`` splits at \\r, \\x85, \\u2028 and others besides \\n) and no white
+    space at either end (the reader strips it)."""
+    return "".join(text.splitlines()) == text and text == text.strip()
+
+
+def _check_key(key):
+    """A header key that the reader gives back as itself, else ValueError naming it."""
+    if not isinstance(key, str):
+        raise ValueError(f"header keys must be str, got {key!r} ({type(key).__name__})")
+    if key in HEADER_KEYS:
+        return
+    if not key.startswith("user_"):
+        close = difflib.get_close_matches(key, list(HEADER_KEYS), n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise ValueError(f"header: unknown key {key!r}{hint}")
+    if ":" in key or not _one_line(key):
+        raise ValueError(f"header: key {key!r} cannot be read back as written: a user_ key must not hold "
+                         "':', a line break or white space at either end")
+
+
+def _format_value(key, value):
+    _check_key(key)
     typ = HEADER_KEYS[key][0] if key in HEADER_KEYS else str
     if typ is bool:
         if not isinstance(value, (bool, np.bool_)):
@@ -619,8 +638,10 @@ def _format_value(key, value):
         raise ValueError(f"header[{key!r}] must be a str, got {value!r}")
     parts = value.split("\n") if key == "notes" else [value]
     for part in parts:
-        if "\n" in part or "\r" in part or part != part.strip():
-            raise ValueError(f"header[{key!r}] must be one line without leading or trailing spaces, got {value!r}")
+        if not _one_line(part):
+            raise ValueError(f"header[{key!r}] must be one line (no line break of any kind) without leading or "
+                             f"trailing white space{' (notes: each of its lines)' if key == 'notes' else ''}, "
+                             f"got {value!r}")
     return parts
 
 
