@@ -344,12 +344,21 @@ def parse_header(lines, path):
 
 def _parse(lines, path, header_only=False):
     """Parse and validate the lines of a log. Returns (header, names, arrays, header_end_line)."""
+    header, where, lineno = _parse_header_lines(lines, path)
+    end = lineno + 1  # the line the column line should be on
+    _check_header(header, where, path, end)
+    names, lineno = _parse_column_line(lines, lineno, header, where, path, end)
+    if header_only:
+        return header, names, None, lineno
+    return header, names, _parse_data(lines, lineno, names, header, path), lineno
+
+
+def _parse_header_lines(lines, path):
+    """The header block ``# key: value``: (header, where key -> (line, value column), next line index)."""
     header: dict = {}
-    where: dict = {}  # key -> (line, column of the value)
+    where: dict = {}
     lineno = 0
-    n_lines = len(lines)
-    # -- header block
-    while lineno < n_lines and lines[lineno].startswith("#"):
+    while lineno < len(lines) and lines[lineno].startswith("#"):
         line = lines[lineno]
         lineno += 1
         body = line[1:]
@@ -375,9 +384,11 @@ def _parse(lines, path, header_only=False):
                                  f"(first on line {where[key][0]})")
         header[key] = value
         where[key] = (lineno, val_col)
+    return header, where, lineno
 
-    end = lineno + 1  # the line the column line should be on
-    # -- header semantics
+
+def _check_header(header, where, path, end):
+    """The header's keys together: required keys, version, kind, date, synthetic truth, choices."""
     for key in _ALWAYS_REQUIRED:
         if key not in header:
             raise LogFormatError(path, end, 1, f"missing required header key {key!r} (the header ends here)")
@@ -415,8 +426,11 @@ def _parse(lines, path, header_only=False):
         raise LogFormatError(path, *where["theta_zero"], f"theta_zero must be 'upright' or 'hanging', "
                              f"got {header['theta_zero']!r}")
 
-    # -- column line
-    if lineno >= n_lines or not lines[lineno].strip():
+
+def _parse_column_line(lines, lineno, header, where, path, end):
+    """The column line and the header keys its columns need: (column names, next line index)."""
+    kind = header["kind"]
+    if lineno >= len(lines) or not lines[lineno].strip():
         raise LogFormatError(path, end, 1, "expected the column line (e.g. 't [s],x [m],v [V]') after the header")
     labels = [s.strip() for s in lines[lineno].split(",")]
     lineno += 1
@@ -452,15 +466,15 @@ def _parse(lines, path, header_only=False):
     want_zero = KINDS[kind].get("theta_zero")
     if want_zero and header.get("theta_zero", want_zero) != want_zero:
         raise LogFormatError(path, *where["theta_zero"], f"kind {kind!r} needs theta_zero: {want_zero}")
-    if header_only:
-        return header, tuple(names), None, lineno
+    return tuple(names), lineno
 
-    # -- data rows
+
+def _parse_data(lines, lineno, names, header, path):
+    """The data rows from line index ``lineno``: column name -> array (code columns also converted)."""
     first_data = lineno + 1
-    ncol = len(names)
     rows = []
     blank_at = None
-    for i in range(lineno, n_lines):
+    for i in range(lineno, len(lines)):
         line = lines[i]
         if not line.strip():
             blank_at = blank_at or i + 1
@@ -472,7 +486,7 @@ def _parse(lines, path, header_only=False):
         rows.append(parse_row(line, names, path, i + 1))
     if not rows:
         raise LogFormatError(path, first_data, 1, "no data rows after the column line")
-    data = np.array(rows, dtype=float).reshape(len(rows), ncol)
+    data = np.array(rows, dtype=float).reshape(len(rows), len(names))
     t = data[:, 0]
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
@@ -483,7 +497,7 @@ def _parse(lines, path, header_only=False):
     for j, name in enumerate(names):
         if name in CODE_COLUMNS:
             arrays[CODE_COLUMNS[name]] = _from_codes(name, arrays[name], header, path, first_data, j + 1)
-    return header, tuple(names), arrays, lineno
+    return arrays
 
 
 def converter(header: dict, which: str):
