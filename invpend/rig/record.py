@@ -281,58 +281,14 @@ def record(port: str, kind: str, seconds: float | None = None, baud: int = DEFAU
         For a bad argument.
     """
     parser = LineParser(kind, seconds, source=str(port))
-    if isinstance(baud, bool) or not isinstance(baud, int) or baud <= 0:
-        raise ValueError(f"baud must be a positive integer, got {baud!r}")
-    for name, value in (("timeout", timeout), ("wait", wait)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a positive number of seconds, got {value!r}")
+    _check_port_args(baud, timeout, wait)
     folder = recordings_dir(out_dir)
     if not folder.is_dir():
         raise FileNotFoundError(f"the recordings folder {folder} does not exist")
     out = sys.stderr if progress is None else progress
     ser = _open_port(port, baud)
-    buf = b""
-    started_at = last_data = time.monotonic()
-    last_report = 0.0
-    cut, problem = None, None
     try:
-        while not parser.finished:
-            try:
-                chunk = ser.read(4096)
-            except Exception as exc:  # the device went away (pyserial raises SerialException, OSError)
-                cut = f"the line dropped ({exc})"
-                break
-            now = time.monotonic()
-            if chunk:
-                last_data = now
-                buf += chunk
-                while b"\n" in buf and not parser.finished:
-                    raw, buf = buf.split(b"\n", 1)
-                    try:
-                        parser.feed(raw.decode("ascii"))
-                    except UnicodeDecodeError:
-                        parser.lineno += 1
-                        problem = ProtocolError(f"{port}: line {parser.lineno}: not ASCII text")
-                        break
-                    except ProtocolError as exc:
-                        problem = exc
-                        break
-                if problem is not None:
-                    break
-                if len(buf) > MAX_LINE:
-                    problem = ProtocolError(f"{port}: line {parser.lineno + 1}: longer than {MAX_LINE} bytes")
-                    break
-            elif not parser.started and now - started_at > wait:
-                raise ProtocolError(f"{port}: no run started within {wait:g} s (no 'S invpend-log 1' line)")
-            elif parser.started and now - last_data > timeout:
-                cut = f"the line was silent for {timeout:g} s"
-                break
-            if out and parser.rows and now - last_report > 0.5:
-                last_report = now
-                out.write(f"\rrecording {kind}: {parser.duration:6.1f} s, {len(parser.rows)} rows")
-                out.flush()
-    except KeyboardInterrupt:
-        cut = "interrupted"
+        cut, problem = _read_run(ser, parser, port, timeout, wait, out)
     finally:
         ser.close()
     complete = cut is None and problem is None
@@ -346,3 +302,58 @@ def record(port: str, kind: str, seconds: float | None = None, baud: int = DEFAU
     if problem is not None:
         raise ProtocolError(f"{problem} (the {len(parser.rows)} rows before it are kept in {path})")
     return path, complete
+
+
+def _check_port_args(baud, timeout, wait):
+    if isinstance(baud, bool) or not isinstance(baud, int) or baud <= 0:
+        raise ValueError(f"baud must be a positive integer, got {baud!r}")
+    for name, value in (("timeout", timeout), ("wait", wait)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a positive number of seconds, got {value!r}")
+
+
+def _read_run(ser, parser: LineParser, port, timeout, wait, out):
+    """Read the port into ``parser`` until the run ends; returns (cut, problem): why the run was cut
+    short (None if it was not) and the ProtocolError of a bad line (None if there was none)."""
+    buf = b""
+    started_at = last_data = time.monotonic()
+    last_report = 0.0
+    try:
+        while not parser.finished:
+            try:
+                chunk = ser.read(4096)
+            except Exception as exc:  # the device went away (pyserial raises SerialException, OSError)
+                return f"the line dropped ({exc})", None
+            now = time.monotonic()
+            if chunk:
+                last_data = now
+                buf, problem = _feed_lines(parser, buf + chunk, port)
+                if problem is not None:
+                    return None, problem
+            elif not parser.started and now - started_at > wait:
+                raise ProtocolError(f"{port}: no run started within {wait:g} s (no 'S invpend-log 1' line)")
+            elif parser.started and now - last_data > timeout:
+                return f"the line was silent for {timeout:g} s", None
+            if out and parser.rows and now - last_report > 0.5:
+                last_report = now
+                out.write(f"\rrecording {parser.kind}: {parser.duration:6.1f} s, {len(parser.rows)} rows")
+                out.flush()
+    except KeyboardInterrupt:
+        return "interrupted", None
+    return None, None
+
+
+def _feed_lines(parser: LineParser, buf: bytes, port):
+    """Feed the whole lines of ``buf`` to ``parser``; returns (the rest of buf, ProtocolError or None)."""
+    while b"\n" in buf and not parser.finished:
+        raw, buf = buf.split(b"\n", 1)
+        try:
+            parser.feed(raw.decode("ascii"))
+        except UnicodeDecodeError:
+            parser.lineno += 1
+            return buf, ProtocolError(f"{port}: line {parser.lineno}: not ASCII text")
+        except ProtocolError as exc:
+            return buf, exc
+    if len(buf) > MAX_LINE:
+        return buf, ProtocolError(f"{port}: line {parser.lineno + 1}: longer than {MAX_LINE} bytes")
+    return buf, None
