@@ -26,7 +26,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .hardware import dead_zone_inverse
-from ._checks import non_negative as _nonneg, positive as _positive
+from ._checks import non_negative as _nonneg, positive as _positive, real_vector as _real_vector
 
 __all__ = [
     "dead_zone_describing_function",
@@ -41,25 +41,11 @@ __all__ = [
 ]
 
 
-def _gain(K) -> np.ndarray:
-    try:
-        k = np.asarray(K, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f"K must be 4 real gains (k1, k2, k3, k4), got {K!r}") from None
-    if k.shape != (4,) or not np.all(np.isfinite(k)):
-        raise ValueError(f"K must be 4 finite gains (k1, k2, k3, k4), got shape {np.shape(K)}")
-    return k
-
-
 def _state(x_hat) -> np.ndarray:
     s = np.asarray(x_hat, dtype=float)
     if s.shape[-1:] != (4,):
         raise ValueError(f"x_hat must have 4 components (x, theta, dx/dt, dtheta/dt), got shape {s.shape}")
     return s
-
-
-
-
 
 
 # ----------------------------------------------------------------------------- analysis
@@ -93,17 +79,13 @@ def dead_zone_describing_function(amplitude, width):
     return np.where(a > d, n, 0.0)[()]
 
 
-def _max_real(A, B, K, g):
-    return float(np.max(np.linalg.eigvals(A + g * (B @ K[None, :])).real))
-
-
 def gain_margins(A, B, K, g_max=100.0, n_scan=400):
     """The interval (g_low, g_high) of scalings g for which A + B (g K) is stable.
 
     Eq. (39) with the gain scaled by g. For the inverted pendulum both ends are finite: a too
     small loop gain lets the pendulum fall (g_low > 0), a too large one destabilises the fast
-    modes (g_high). g = 1 must lie inside. Found by scanning g on a log grid and refining the
-    crossings of max Re eig = 0 with Brent's method.
+    modes (g_high). g = 1 must lie inside. This is :func:`invpend.design.gain_scale_interval`
+    of the continuous loop, scanned from 1e-4 to ``g_max`` on ``n_scan`` points.
 
     Returns
     -------
@@ -115,25 +97,9 @@ def gain_margins(A, B, K, g_max=100.0, n_scan=400):
     ValueError
         If A + B K itself is not stable.
     """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float).reshape(-1, 1)
-    K = _gain(K)
-    if _max_real(A, B, K, 1.0) >= 0:
-        raise ValueError("K must stabilise A + B K (max real part of the eigenvalues is >= 0)")
-    f = lambda g: _max_real(A, B, K, g)  # noqa: E731
-    lows = np.geomspace(1e-4, 1.0, n_scan // 2)
-    g_low = 0.0
-    for a, b in zip(lows[::-1][1:], lows[::-1][:-1]):  # walk down from 1
-        if f(a) >= 0:
-            g_low = brentq(f, a, b, xtol=1e-12)
-            break
-    highs = np.geomspace(1.0, g_max, n_scan // 2)
-    g_high = math.inf
-    for a, b in zip(highs[:-1], highs[1:]):
-        if f(b) >= 0:
-            g_high = brentq(f, a, b, xtol=1e-12)
-            break
-    return g_low, g_high
+    from .design import gain_scale_interval
+
+    return gain_scale_interval(A, B, K, s_min=1e-4, s_max=g_max, n_grid=n_scan)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -178,7 +144,7 @@ def predict_limit_cycle(A, B, K, width, boost=1.0) -> LimitCyclePrediction:
         raise ValueError(f"boost must be >= 1, got {boost!r}")
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float).reshape(-1, 1)
-    K = _gain(K)
+    K = _real_vector("K", K, 4)
     g_low, _ = gain_margins(A, B, K)
     if g_low <= 0:
         raise ValueError("A + B g K stays stable for all small g: the describing function predicts no limit cycle")
@@ -193,36 +159,22 @@ def predict_limit_cycle(A, B, K, width, boost=1.0) -> LimitCyclePrediction:
     return LimitCyclePrediction(g_low, omega, 2 * math.pi / omega, a_v, np.abs(vec) * scale)
 
 
-def sampled_gain_margins(A, B, K, dt, g_max=20.0, n_scan=200, **loop_options):
+def sampled_gain_margins(A, B, K, dt, g_max=20.0, n_scan=200, velocity="exact", delay=0.0, observer_poles=None):
     """Like :func:`gain_margins` for the sampled-data loop (ZOH, differences, delay).
 
-    The scalings g for which :func:`invpend.simulation.spectral_radius` of the loop with gains
-    g K is below 1; ``loop_options`` (``velocity``, ``delay``, ...) go to it. A gain schedule's
-    ``boost`` must stay below g_high with a margin.
+    The scalings g for which the spectral radius of :func:`invpend.simulation.discrete_closed_loop`
+    with gains g K (``velocity``, ``delay`` in samples, ``observer_poles`` as there) is below 1:
+    :func:`invpend.design.gain_scale_interval` of the sampled loop, scanned from 1e-4 to ``g_max``
+    on ``n_scan`` points. A gain schedule's ``boost`` must stay below g_high with a margin.
 
     Returns
     -------
     g_low, g_high : float
     """
-    from .simulation import spectral_radius
+    from .design import gain_scale_interval
 
-    K = _gain(K)
-    dt = _positive("dt", dt)
-    f = lambda g: spectral_radius(A, B, g * K, dt, **loop_options) - 1.0  # noqa: E731
-    if f(1.0) >= 0:
-        raise ValueError("K must stabilise the sampled loop (spectral radius >= 1 at g = 1)")
-    g_low, g_high = 0.0, math.inf
-    lows = np.geomspace(1e-4, 1.0, n_scan // 2)[::-1]
-    for a, b in zip(lows[1:], lows[:-1]):
-        if f(a) >= 0:
-            g_low = brentq(f, a, b, xtol=1e-10)
-            break
-    highs = np.geomspace(1.0, g_max, n_scan // 2)
-    for a, b in zip(highs[:-1], highs[1:]):
-        if f(b) >= 0:
-            g_high = brentq(f, a, b, xtol=1e-10)
-            break
-    return g_low, g_high
+    return gain_scale_interval(A, B, K, dt, velocity=velocity, delay=delay, observer_poles=observer_poles,
+                               s_min=1e-4, s_max=g_max, n_grid=n_scan)
 
 
 # ----------------------------------------------------------------------------- control laws
@@ -230,7 +182,7 @@ class LinearLaw:
     """The plain control law of eq. (38), v = K x̂, as a callable (the uncompensated baseline)."""
 
     def __init__(self, K):
-        self.K = _gain(K)
+        self.K = _real_vector("K", K, 4)
 
     def gain_factor(self, x_hat):
         """1 everywhere (no schedule)."""

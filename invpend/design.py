@@ -31,7 +31,7 @@ import warnings
 import numpy as np
 import scipy.linalg as sla
 
-from ._checks import positive as _positive
+from ._checks import positive as _positive, real_vector as _real_vector
 
 
 class _Control:
@@ -93,21 +93,6 @@ def _single_column(name, value, n):
     if arr.shape != (n, 1):
         raise ValueError(f"{name} must be a single column of {n} entries (shape ({n}, 1) or ({n},)), "
                          f"got shape {arr.shape}")
-    return arr
-
-
-def _gain_row(name, value, n):
-    arr = np.asarray(value)
-    if arr.ndim == 2 and arr.shape[0] == 1:
-        arr = arr[0]
-    try:
-        arr = np.array(arr, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real array of {n} gains, got {value!r}") from None
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must have {n} entries (shape ({n},) or (1, {n})), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must contain only finite numbers")
     return arr
 
 
@@ -335,7 +320,7 @@ def closed_loop_poles(A, B, K) -> np.ndarray:
     A = _square("A", A)
     n = A.shape[0]
     B = _single_column("B", B, n)
-    K = _gain_row("K", K, n)
+    K = _real_vector("K", K, n)
     eig = np.linalg.eigvals(A + B @ K[None, :])
     return eig[np.lexsort((eig.imag, eig.real))]
 
@@ -514,8 +499,8 @@ def closed_loop_response(A, B, K, x0, t_final=5.0, n_points=2001):
     A = _square("A", A)
     n = A.shape[0]
     B = _single_column("B", B, n)
-    K = _gain_row("K", K, n)
-    x0 = _gain_row("x0", x0, n)
+    K = _real_vector("K", K, n)
+    x0 = _real_vector("x0", x0, n)
     n_points = int(n_points)
     if n_points < 2:
         raise ValueError(f"n_points must be at least 2, got {n_points!r}")
@@ -564,10 +549,10 @@ def quadratic_cost(A, B, K, Q, R, x0) -> float:
     A = _square("A", A)
     n = A.shape[0]
     B = _single_column("B", B, n)
-    K = _gain_row("K", K, n)
+    K = _real_vector("K", K, n)
     Q = _real_matrix("Q", Q, (n, n))
     R = float(_real_matrix("R", np.atleast_2d(R), (1, 1))[0, 0])
-    x0 = _gain_row("x0", x0, n)
+    x0 = _real_vector("x0", x0, n)
     Acl = A + B @ K[None, :]
     if np.linalg.eigvals(Acl).real.max() >= 0:
         raise ValueError("A + B K must be asymptotically stable for a finite cost")
@@ -663,7 +648,8 @@ def white_noise_gain(sys, input_index=0, output_index=0) -> float:
     return float(np.sqrt(max((c @ P @ c.T)[0, 0] + d * d, 0.0)))
 
 
-def gain_scale_interval(A, B, K, dt=None, *, velocity="difference", delay=0.0, s_max=10.0, n_grid=240):
+def gain_scale_interval(A, B, K, dt=None, *, velocity="difference", delay=0.0, observer_poles=None,
+                        s_min=1e-3, s_max=10.0, n_grid=240):
     """The interval (s_low, s_high) of gain scale factors s for which the loop with gains s·K is stable.
 
     Eq. (39) with the gains scaled, v = s K x. The inverted pendulum is open-loop unstable, so the
@@ -676,9 +662,9 @@ def gain_scale_interval(A, B, K, dt=None, *, velocity="difference", delay=0.0, s
       :func:`invpend.simulation.discrete_closed_loop`; stable iff its spectral radius is < 1.
 
     The stability measure (max real part, or spectral radius − 1) is evaluated on a logarithmic
-    grid of ``n_grid`` points from 1e-3 to ``s_max`` (with s = 1 added); the ends of the stable
-    run of grid points that contains s = 1 are refined by Brent's method. (A stable stretch
-    narrower than the grid's spacing, about 3 % of s at the default, can be missed.)
+    grid of ``n_grid`` points from ``s_min`` to ``s_max`` (with s = 1 added); the ends of the
+    stable run of grid points that contains s = 1 are refined by Brent's method. (A stable
+    stretch narrower than the grid's spacing, about 3 % of s at the default, can be missed.)
 
     Parameters
     ----------
@@ -692,15 +678,18 @@ def gain_scale_interval(A, B, K, dt=None, *, velocity="difference", delay=0.0, s
         Sampled loop only: how ẋ, θ̇ are estimated (section 6: backward differences).
     delay : float
         Sampled loop only: computation delay [samples].
-    s_max : float
-        Largest scale factor searched.
+    observer_poles : array_like, optional
+        Sampled loop with ``velocity="observer"`` only: the observer's s-plane poles.
+    s_min, s_max : float
+        Smallest and largest scale factor searched (s_min < 1 < s_max).
     n_grid : int
         Grid points of the scan.
 
     Returns
     -------
     s_low, s_high : float
-        s_low < 1 < s_high; ``s_high`` is ``inf`` when the loop stays stable up to ``s_max``.
+        s_low < 1 < s_high; ``s_low`` is 0.0 when the loop stays stable down to ``s_min``,
+        ``s_high`` is ``inf`` when it stays stable up to ``s_max``.
 
     Raises
     ------
@@ -710,59 +699,64 @@ def gain_scale_interval(A, B, K, dt=None, *, velocity="difference", delay=0.0, s
     """
     from scipy.optimize import brentq
 
-    from .simulation import discrete_closed_loop
+    from .numerics import run_around
 
     A = _square("A", A)
     Bm = _single_column("B", B, A.shape[0])
-    Kv = _gain_row("K", K, A.shape[0])
-    s_max = _positive("s_max", s_max)
-    if s_max <= 1.0:
-        raise ValueError(f"s_max must exceed 1, got {s_max!r}")
+    Kv = _real_vector("K", K, A.shape[0])
+    s_min, s_max = _positive("s_min", s_min), _positive("s_max", s_max)
+    if not s_min < 1.0 < s_max:
+        raise ValueError(f"s_min must be below 1 and s_max must exceed 1, got s_min={s_min!r}, s_max={s_max!r}")
     if isinstance(n_grid, bool) or not isinstance(n_grid, (int, np.integer)) or n_grid < 10:
         raise ValueError(f"n_grid must be an integer >= 10, got {n_grid!r}")
-    if dt is None:
-        if velocity != "difference" or delay != 0.0:
-            raise ValueError("velocity and delay apply to the sampled loop only: give dt as well")
-
-        def measure(s):
-            return float(np.max(np.linalg.eigvals(A + Bm @ (s * Kv)[None, :]).real))
-    else:
-        dt = _positive("dt", dt)
-
-        def loop(s):
-            return discrete_closed_loop(A, Bm, s * Kv, dt, velocity=velocity, delay=delay)[0]
-
-        # With exact states or differences the loop matrix is affine in s (the gains enter the
-        # command rows linearly): Phi(s) = Phi(0) + s (Phi(1) - Phi(0)). Checked at s = 2, and
-        # used when it holds (the observer's default poles depend on K: then each s is built).
-        phi0, phi1 = loop(0.0), loop(1.0)
-        affine = np.allclose(loop(2.0), 2.0 * phi1 - phi0, rtol=1e-12, atol=1e-12)
-
-        def measure(s):
-            phi = phi0 + s * (phi1 - phi0) if affine else loop(s)
-            return float(np.max(np.abs(np.linalg.eigvals(phi)))) - 1.0
-
-    grid = np.union1d(np.geomspace(1e-3, s_max, int(n_grid)), [1.0])
-    values = np.array([measure(s) for s in grid])
-    stable = values < 0
+    if dt is None and (velocity != "difference" or delay != 0.0 or observer_poles is not None):
+        raise ValueError("velocity, delay and observer_poles apply to the sampled loop only: give dt as well")
+    measure = _scale_measure(A, Bm, Kv, dt, velocity=velocity, delay=delay, observer_poles=observer_poles)
+    grid = np.union1d(np.geomspace(s_min, s_max, int(n_grid)), [1.0])
+    stable = np.array([measure(s) for s in grid]) < 0
     i1 = int(np.flatnonzero(grid == 1.0)[0])
     if not stable[i1]:
-        runs, start = [], None
-        for i, ok in enumerate(stable):
-            if ok and start is None:
-                start = i
-            if start is not None and (not ok or i == grid.size - 1):
-                runs.append(f"{grid[start]:.3g}..{grid[i if ok else i - 1]:.3g}")
-                start = None
-        where = f"stable on the grid only for s in {', '.join(runs)}" if runs else \
-            f"no s in 0.001..{s_max:g} is stable"
-        raise ValueError(f"K must give a stable loop at s = 1 (the gains as they are); {where}")
-    lo = i1
-    while lo > 0 and stable[lo - 1]:
-        lo -= 1
-    hi = i1
-    while hi < grid.size - 1 and stable[hi + 1]:
-        hi += 1
+        raise ValueError(f"K must stabilise the loop at s = 1 (the gains as they are); {_stable_runs(grid, stable)}")
+    lo, hi = run_around(stable, i1)
     s_low = 0.0 if lo == 0 else float(brentq(measure, grid[lo - 1], grid[lo], xtol=1e-12, rtol=1e-10))
     s_high = math.inf if hi == grid.size - 1 else float(brentq(measure, grid[hi], grid[hi + 1], xtol=1e-12, rtol=1e-10))
     return s_low, s_high
+
+
+def _scale_measure(A, B, K, dt, **loop):
+    """A continuous function of the gain scale s, negative exactly when the loop with s K is stable:
+    max Re eig(A + B s K) (``dt`` None), else the sampled loop's spectral radius minus 1."""
+    if dt is None:
+        return lambda s: float(np.max(np.linalg.eigvals(A + B @ (s * K)[None, :]).real))
+    from .simulation import discrete_closed_loop
+
+    dt = _positive("dt", dt)
+
+    def loop_matrix(s):
+        return discrete_closed_loop(A, B, s * K, dt, **loop)[0]
+
+    # With exact states or differences the loop matrix is affine in s (the gains enter the
+    # command rows linearly): Phi(s) = Phi(0) + s (Phi(1) - Phi(0)). Checked at s = 2, and
+    # used when it holds (the observer's default poles depend on K: then each s is built).
+    phi0, phi1 = loop_matrix(0.0), loop_matrix(1.0)
+    affine = np.allclose(loop_matrix(2.0), 2.0 * phi1 - phi0, rtol=1e-12, atol=1e-12)
+
+    def measure(s):
+        phi = phi0 + s * (phi1 - phi0) if affine else loop_matrix(s)
+        return float(np.max(np.abs(np.linalg.eigvals(phi)))) - 1.0
+
+    return measure
+
+
+def _stable_runs(grid, stable) -> str:
+    """The stable stretches of a scan, as text for an error message."""
+    runs, start = [], None
+    for i, ok in enumerate(stable):
+        if ok and start is None:
+            start = i
+        if start is not None and (not ok or i == grid.size - 1):
+            runs.append(f"{grid[start]:.3g}..{grid[i if ok else i - 1]:.3g}")
+            start = None
+    if not runs:
+        return f"no s in {grid[0]:g}..{grid[-1]:g} is stable"
+    return f"stable on the grid only for s in {', '.join(runs)}"

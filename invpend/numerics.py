@@ -5,6 +5,7 @@ Contents
 rk4_step   one step of the classical fourth-order Runge-Kutta method on a tuple of states
 expm       the matrix exponential (``scipy.linalg.expm``)
 zoh        a linear plant sampled through a zero-order hold: Φ = exp(AΔt), Γ = ∫ exp(As) ds B
+run_around the ends of the run of True values of a grid scan that contains a given index
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 
 from ._checks import positive as _positive
 
-__all__ = ["rk4_step", "expm", "zoh"]
+__all__ = ["rk4_step", "expm", "zoh", "run_around"]
 
 
 def rk4_step(f, y: tuple, h, *args) -> tuple:
@@ -70,3 +71,17 @@ def zoh(A, B, dt) -> tuple[np.ndarray, np.ndarray]:
     M[:n, n:] = B * h
     E = expm(M)
     return E[:n, :n], E[:n, n:]
+
+
+def run_around(flags, i: int) -> tuple[int, int]:
+    """The first and last index (lo, hi) of the run of consecutive True ``flags`` through index ``i``.
+
+    Walks from ``i`` down and up while the neighbours are True; with ``flags[i]`` False it
+    returns (i, i). Used to find the stable stretch of a gain scan around the designed gains.
+    """
+    lo = hi = int(i)
+    while lo > 0 and flags[lo - 1]:
+        lo -= 1
+    while hi < len(flags) - 1 and flags[hi + 1]:
+        hi += 1
+    return lo, hi

@@ -49,7 +49,7 @@ import control as ct
 import numpy as np
 from scipy.optimize import brentq
 
-from ._checks import positive as _positive
+from ._checks import positive as _positive, real_vector as _real_vector
 from .model import linear_model
 from .params import PendulumParams
 
@@ -97,16 +97,6 @@ def _plant(A, B):
     return A, B
 
 
-def _gains(K):
-    try:
-        K = np.asarray(K, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f"K must be 4 real gains, got {K!r}") from None
-    if K.shape != (4,) or not np.all(np.isfinite(K)):
-        raise ValueError(f"K must be 4 finite gains (v = K x), got {K!r}")
-    return K
-
-
 def _delay_samples(delay):
     if isinstance(delay, (bool, str)) or not isinstance(delay, (int, float, np.integer, np.floating)) \
             or not float(delay).is_integer() or delay < 0:
@@ -142,7 +132,7 @@ def loop_transfer(A, B, K) -> ct.StateSpace:
         controller's command.
     """
     A, B = _plant(A, B)
-    K = _gains(K)
+    K = _real_vector("K", K, 4)
     return ct.ss(A, B, -K[None, :], 0.0)
 
 
@@ -170,7 +160,7 @@ def sampled_loop_transfer(A, B, K, dt, velocity="difference", delay=1) -> ct.Sta
     from .simulation import zoh
 
     A, B = _plant(A, B)
-    K = _gains(K)
+    K = _real_vector("K", K, 4)
     dt = _positive("dt", dt)
     velocity = _velocity(velocity)
     n = _delay_samples(delay)
@@ -239,7 +229,7 @@ def stable_gain_interval(A, B, K, dt=None, velocity="difference", delay=1, k_min
         For bad input, or if the loop is not stable at k = 1.
     """
     A, B = _plant(A, B)
-    K = _gains(K)
+    K = _real_vector("K", K, 4)
     if dt is not None:
         dt = _positive("dt", dt)
         velocity = _velocity(velocity)
@@ -358,7 +348,7 @@ def loop_margins(A, B, K) -> Margins:
     Margins
     """
     A, B = _plant(A, B)
-    K = _gains(K)
+    K = _real_vector("K", K, 4)
     return Margins(**_margins(loop_transfer(A, B, K), _measure(A, B, K, None, None, None), None))
 
 
@@ -378,7 +368,7 @@ def sampled_loop_margins(A, B, K, dt, velocity="difference", delay=1) -> Margins
         With ``dt`` set.
     """
     A, B = _plant(A, B)
-    K = _gains(K)
+    K = _real_vector("K", K, 4)
     dt = _positive("dt", dt)
     n = _delay_samples(delay)
     L = sampled_loop_transfer(A, B, K, dt, velocity, n)

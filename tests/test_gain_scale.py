@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from invpend import estimation, linear_model, paper, rig
+from invpend import estimation, linear_model, paper, rig, table2
 from invpend.design import gain_scale_interval
 
 CASES = paper.table2()
@@ -89,6 +89,27 @@ def test_sampled_interval_matches_independent_loop(plant, case, dt, delay):
     _check(gain_scale_interval(A, B, K, dt, velocity="difference", delay=delay, s_max=4.0), stable)
 
 
+def test_design_plant_intervals_match_eigenvalue_grid_and_a_2_percent_error_is_seen():
+    """The plant Table 2 was designed on, with its printed gains: the continuous loop and the
+    sampled loop at the paper's period against the independent grids above; an interval moved
+    by 2 % at either end fails the same check (the grid spacing is 0.005)."""
+    plant = table2.design_plant()
+    dt = paper.sampling_periods()[0]["value_s"]
+    for case in CASES:
+        for stable, interval in (
+            ([_continuous_stable(plant.A, plant.B, case.gains, s) for s in GRID],
+             gain_scale_interval(plant.A, plant.B, case.gains)),
+            ([_sampled_stable(plant.A, plant.B, case.gains, s, dt, 0) for s in GRID],
+             gain_scale_interval(plant.A, plant.B, case.gains, dt, s_max=4.0)),
+        ):
+            _check(interval, np.array(stable))
+            s_low, s_high = interval
+            for wrong in ((1.02 * s_low, s_high), (0.98 * s_low, s_high)) + \
+                    (((s_low, 1.02 * s_high), (s_low, 0.98 * s_high)) if s_high < GRID[-1] else ()):
+                with pytest.raises(AssertionError):
+                    _check(wrong, np.array(stable))
+
+
 @pytest.mark.parametrize("case", [1, 2, 3])
 def test_table1_model_has_no_stable_scale(case):
     A, B = linear_model(paper.table1())
@@ -112,7 +133,7 @@ def test_unstable_at_one_lists_the_stable_scales():
 def test_bad_arguments():
     A, B = linear_model(rig.TRUE_PARAMS)
     K = CASES[1].gains
-    with pytest.raises(ValueError, match="K must have 4"):
+    with pytest.raises(ValueError, match="K must be 4"):
         gain_scale_interval(A, B, K[:3])
     with pytest.raises(ValueError, match="dt"):
         gain_scale_interval(A, B, K, -1.0)

@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import paper
+from .._checks import real_vector as _real_vector
 from ..model import MassMatrixForm, dynamics_kernel
 from ..numerics import rk4_step
 from ..hardware import Quantizer, dead_zone as _dead_zone, friction_force
@@ -809,9 +810,7 @@ class SteppedRig:
         self.dt = settings.sampling_period_s if dt is None else float(dt)
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ValueError(f"dt must be positive, got {dt!r}")
-        state = np.asarray(x0, dtype=float).reshape(-1)
-        if state.shape != (4,) or not np.all(np.isfinite(state)):
-            raise ValueError(f"x0 must be 4 finite numbers (x, theta, dx/dt, dtheta/dt), got {x0!r}")
+        state = _real_vector("x0", x0, 4)  # (x, theta, dx/dt, dtheta/dt)
         self.pendulum = bool(pendulum)
         self.state = state if self.pendulum else np.array([state[0], math.pi, state[2], 0.0])
         self.adc = Converter(settings.adc_low_V, settings.adc_high_V, int(settings.adc_bits))

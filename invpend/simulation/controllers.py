@@ -9,8 +9,7 @@ voltage [V] before the D/A. ``invpend.simulate(params, controller=obj, ...)`` ru
 
 from __future__ import annotations
 
-from .._checks import positive as _positive
-from .options import vector
+from .._checks import positive as _positive, real_vector as vector
 
 __all__ = ["PaperLaw", "is_controller_object", "check_controller", "check_controller_dt"]
 

@@ -16,9 +16,9 @@ import math
 
 import numpy as np
 
-from .._checks import non_negative as _nonneg, positive as _positive
+from .._checks import non_negative as _nonneg, positive as _positive, real_vector as vector
 from ..numerics import zoh
-from .options import VELOCITY, vector
+from .options import VELOCITY
 
 __all__ = ["discrete_closed_loop", "spectral_radius", "stability_boundary", "delay_for_boundary",
            "observer_matrices", "zoh", "C_MEASURED"]
@@ -70,7 +70,7 @@ def observer_matrices(A, B, K, dt, poles=None):
 
     A = np.asarray(A, dtype=float)
     B = np.asarray(B, dtype=float).reshape(-1, 1)
-    K = np.asarray(K, dtype=float).reshape(-1)
+    K = vector("K", K)
     dt = _positive("dt", dt)
     p = _default_observer_poles(A, B, K) if poles is None else np.asarray(poles, dtype=complex)
     Ad, Bd = zoh(A, B, dt)
@@ -160,8 +160,18 @@ def discrete_closed_loop(A, B, K, dt, velocity="exact", delay=0.0, delay_time=No
         raise ValueError(f"velocity must be one of {VELOCITY}, got {velocity!r}")
     d = _nonneg("delay", delay) if delay_time is None else _nonneg("delay_time", delay_time) / dt
     n_int, f = _delay_split(d)
-    Phi_full, G0, G1 = _plant_with_delay(A, B, dt, f)
-    Rx, Rxi, Fx, Fxi = _controller_blocks(A, B, K, dt, velocity, observer_poles)
+    Phi = _augmented_loop(_plant_with_delay(A, B, dt, f), _controller_blocks(A, B, K, dt, velocity, observer_poles),
+                          n_int, f)
+    rho = float(np.max(np.abs(np.linalg.eigvals(Phi))))
+    return Phi, rho
+
+
+def _augmented_loop(plant, controller, n_int, f):
+    """Φ_cl of :func:`discrete_closed_loop` from the delayed plant (Φ, Γ0, Γ1) of
+    :func:`_plant_with_delay`, the controller blocks of :func:`_controller_blocks` and the delay
+    n_int + f samples. The state z = (x(k), controller memory, cmd(k-1), ..., cmd(k-m))."""
+    Phi_full, G0, G1 = plant
+    Rx, Rxi, Fx, Fxi = controller
     nxi = Fxi.shape[0]
     m = n_int + (1 if f > 0 else 0)  # past commands kept: c_j = cmd(k-j), j = 1..m
     N = 4 + nxi + m
@@ -189,8 +199,7 @@ def discrete_closed_loop(A, B, K, dt, velocity="exact", delay=0.0, delay_time=No
         Phi[ic] = cmd_row(0)
         for j in range(1, m):
             Phi[ic + j, ic + j - 1] = 1.0
-    rho = float(np.max(np.abs(np.linalg.eigvals(Phi))))
-    return Phi, rho
+    return Phi
 
 
 def spectral_radius(A, B, K, dt, **kwargs) -> float:

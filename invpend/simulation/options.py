@@ -74,11 +74,11 @@ from numbers import Integral, Real
 
 import numpy as np
 
-from .._checks import non_negative as _nonneg, positive as _positive, real as _finite_real
+from .._checks import non_negative as _nonneg, positive as _positive, real as _finite_real, real_vector as vector
 from ..hardware import Quantizer
 
 __all__ = ["OPTIONS", "LoopOptions", "Sensors", "Noise", "Actuator", "Friction", "Rail", "Timing", "Stop",
-           "Control", "Pulse", "resolve", "default_adc", "vector", "VELOCITY"]
+           "Control", "Pulse", "resolve", "default_adc", "VELOCITY"]
 
 VELOCITY = ("exact", "difference", "observer")
 
@@ -111,26 +111,6 @@ OPTIONS = {
     "fall_angle": 0.5,
     "max_state": 1e6,
 }
-
-
-def vector(name, value, n=4):
-    """``value`` as a float array of shape (n,) (a (1, n) row is accepted), finite."""
-    if isinstance(value, (str, bytes)):
-        raise ValueError(f"{name} must be an array of {n} real numbers, got {value!r}")
-    try:
-        arr = np.asarray(value)
-        if arr.dtype.kind not in "iuf":
-            raise TypeError
-        arr = np.array(arr, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be an array of {n} real numbers, got {value!r}") from None
-    if arr.ndim == 2 and arr.shape[0] == 1:
-        arr = arr[0]
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},) (or (1, {n})), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must contain only finite numbers, got {arr}")
-    return arr
 
 
 def _pair(name, value, check, what):

@@ -10,11 +10,11 @@ from numbers import Real
 
 import numpy as np
 
-from .._checks import positive as _positive
+from .._checks import positive as _positive, real_vector as vector
 from ..params import PendulumParams
 from .controllers import check_controller_dt, is_controller_object
 from .loop import run_group
-from .options import resolve, vector
+from .options import resolve
 from .result import SimulationResult
 
 __all__ = ["simulate", "simulate_batch"]

@@ -263,6 +263,7 @@ def _stable_band(ctx, name: str) -> tuple:
     log grid 0.01-100 (the band around 1 that contains it)."""
     from ...design import closed_loop_poles, place_gains
     from ...model import linear_model
+    from ...numerics import run_around
 
     p = ctx.table1
     A, B = ctx.model()
@@ -275,14 +276,7 @@ def _stable_band(ctx, name: str) -> tuple:
             ok.append(bool(np.all(closed_loop_poles(A, B, K).real < 0)))
         except ValueError:
             ok.append(False)
-    ok = np.array(ok)
-    i1 = int(np.argmin(np.abs(grid - 1)))
-    lo = i1
-    while lo > 0 and ok[lo - 1]:
-        lo -= 1
-    hi = i1
-    while hi < grid.size - 1 and ok[hi + 1]:
-        hi += 1
+    lo, hi = run_around(ok, int(np.argmin(np.abs(grid - 1))))
     return float(grid[lo]), float(grid[hi])
 
 
