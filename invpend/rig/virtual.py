@@ -243,6 +243,11 @@ def _rk4(f, y0, y1, h):
     return rk4_step(lambda y: f(*y), (y0, y1), h)
 
 
+def _substeps(dt, max_step) -> int:
+    """The number of equal RK4 steps per sample of period ``dt``, none longer than ``max_step``."""
+    return max(1, math.ceil(dt / max_step - 1e-9))
+
+
 def _swing_path(rig: VirtualRig, flags, inputs, n_samples):
     """Pendulum with the cart clamped (x'' = 0): eq. (2) with (3)-(4) reduces to
     (J + m L^2) φ'' = -m g L sin φ - ε φ' - T_c tanh(φ'/s), φ = θ - π from the hanging position."""
@@ -258,9 +263,8 @@ def _swing_path(rig: VirtualRig, flags, inputs, n_samples):
             torque -= ns.coulomb(w, tc, s)
         return w, torque / inertia
 
-    dt = rig.sampling_period_s
-    nsub = max(1, math.ceil(dt / rig.max_step_s - 1e-9))
-    h = dt / nsub
+    nsub = _substeps(rig.sampling_period_s, rig.max_step_s)
+    h = rig.sampling_period_s / nsub
     phi, w = float(inputs["release_angle"]), 0.0
     out_phi = np.empty(n_samples)
     out_w = np.empty(n_samples)
@@ -290,8 +294,6 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
     closed = kind == "cart_position_step"
     sampled = flags["sampled"]
     quantize = flags["quantize"]
-    adc, dac = rig.adc, rig.dac
-    scale = rig.x_scale_m_per_V
     n_runs = x_noise_m.shape[0]
     ns = _Scalar if n_runs == 1 else _Vector
     if closed:
@@ -301,7 +303,7 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
         v_const = float(inputs["voltage"])
         x0 = float(inputs["x_start"])
         if quantize:
-            v_const = float(dac(v_const))
+            v_const = float(rig.dac(v_const))
 
     def servo(v):  # the servo's dead zone
         return ns.dead_zone(v, dz) if dz else v
@@ -318,9 +320,8 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
             return xd, force / mass
         return f
 
-    dt = rig.sampling_period_s
-    nsub = max(1, math.ceil(dt / rig.max_step_s - 1e-9))
-    h = dt / nsub
+    nsub = _substeps(rig.sampling_period_s, rig.max_step_s)
+    h = rig.sampling_period_s / nsub
     xs_out = np.empty((n_runs, n_samples))
     xd_out = np.empty((n_runs, n_samples))
     v_out = np.empty((n_runs, n_samples))
@@ -333,12 +334,8 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
     for k in range(n_samples):
         xs_out[:, k], xd_out[:, k] = x, xd
         if closed and sampled:
-            meas = x + (noise_row[k] if n_runs == 1 else x_noise_m[:, k])
-            if quantize:
-                meas = float(adc(meas / scale)) * scale if n_runs == 1 else adc(meas / scale) * scale
-            v = K1 * (r - meas)
-            if quantize:
-                v = float(dac(v)) if n_runs == 1 else dac(v)
+            v = _sampled_position_command(rig, K1, r, x + (noise_row[k] if n_runs == 1 else x_noise_m[:, k]),
+                                          quantize, n_runs == 1)
             v_out[:, k] = v
             f = make_rhs(servo(v))
         elif closed:
@@ -352,6 +349,18 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
             if ends:
                 x, xd = ns.stop(x, xd, xe)
     return xs_out, xd_out, v_out
+
+
+def _sampled_position_command(rig: VirtualRig, K1, r, measured, quantize, scalar):
+    """The sampled position loop's command v = K1 (r - x_measured), through the A/D and D/A
+    when ``quantize`` (a float for one run, ``scalar``, else an array)."""
+    scale = rig.x_scale_m_per_V
+    if quantize:
+        measured = float(rig.adc(measured / scale)) * scale if scalar else rig.adc(measured / scale) * scale
+    v = K1 * (r - measured)
+    if quantize:
+        v = float(rig.dac(v)) if scalar else rig.dac(v)
+    return v
 
 
 def _resolve_flags(ideal, flags):
@@ -818,7 +827,7 @@ class SteppedRig:
         self.rng = np.random.default_rng(seed)
         self.v = 0.0
         self.t = 0.0
-        self.nsub = max(1, math.ceil(self.dt / settings.max_step_s - 1e-9))
+        self.nsub = _substeps(self.dt, settings.max_step_s)
         self.kernel = dynamics_kernel(MassMatrixForm.of(settings.params), sin=math.sin, cos=math.cos)
 
     def read(self) -> tuple[int, int]:
