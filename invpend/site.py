@@ -339,9 +339,6 @@ def build_site(out_dir, notebooks_dir, *, lecturer: bool = False, repository: st
     FileExistsError
         If ``out_dir`` is not empty and not a site built by this function.
     """
-    import nbformat
-    from nbconvert import HTMLExporter
-    from nbconvert.filters.markdown_mistune import markdown2html_mistune
     from pygments.formatters import HtmlFormatter
 
     t0 = time.perf_counter()
@@ -360,6 +357,30 @@ def build_site(out_dir, notebooks_dir, *, lecturer: bool = False, repository: st
     _patch_mathjax(out / "_static" / "mathjax")
     (out / "_static" / "site.css").write_text(_CSS, encoding="utf-8")
     pygments_css = HtmlFormatter().get_style_defs(".highlight")
+    bodies = _page_bodies(pages, notebooks_dir, lecturer, repository)
+    written = []
+    for i, page in enumerate(pages):
+        body, binder = bodies[page]
+        here = PurePosixPath(page.href).parent
+        static = os.path.relpath("_static", str(here) or ".").replace(os.sep, "/")
+        target = out / page.href
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_text(_page_html(page.title, body, _nav(pages, page, lecturer), _pager(pages, i, here),
+                                     static, binder, lecturer, pygments_css), encoding="utf-8")
+        written.append(target)
+    written.insert(0, _write_index(out, pages, lecturer, repository, pygments_css))
+    (out / "build.json").write_text(json.dumps({"pages": [str(p.relative_to(out)) for p in written],
+                                                "lecturer": lecturer,
+                                                "seconds": round(time.perf_counter() - t0, 2)}, indent=1),
+                                    encoding="utf-8")
+    return written
+
+
+def _page_bodies(pages, notebooks_dir: Path, lecturer: bool, repository: str) -> dict:
+    """Page -> (its HTML body with the links rewritten, its Binder address), from the stored notebooks."""
+    import nbformat
+    from nbconvert import HTMLExporter
+    from nbconvert.filters.markdown_mistune import markdown2html_mistune
 
     # The classic template passes every highlighted code cell through bleach (clean_html): half of
     # the build time, for HTML that Pygments has already escaped. The course's own code is not
@@ -367,7 +388,6 @@ def build_site(out_dir, notebooks_dir, *, lecturer: bool = False, repository: st
     exporter = HTMLExporter(template_name="basic", exclude_input_prompt=True, exclude_output_prompt=True,
                             filters={"clean_html": lambda text: text})
     by_source = {p.source: p for p in pages}
-    written = []
     bodies = {}
     for page in pages:
         path = notebooks_dir / page.source
@@ -379,17 +399,11 @@ def build_site(out_dir, notebooks_dir, *, lecturer: bool = False, repository: st
             body, _ = exporter.from_notebook_node(nb)
             binder = binder_url(page.source, repository)
         bodies[page] = (_rewrite_links(body, page, by_source, repository), binder)
+    return bodies
 
-    for i, page in enumerate(pages):
-        body, binder = bodies[page]
-        here = PurePosixPath(page.href).parent
-        static = os.path.relpath("_static", str(here) or ".").replace(os.sep, "/")
-        target = out / page.href
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_text(_page_html(page.title, body, _nav(pages, page, lecturer), _pager(pages, i, here),
-                                     static, binder, lecturer, pygments_css), encoding="utf-8")
-        written.append(target)
 
+def _write_index(out: Path, pages, lecturer: bool, repository: str, pygments_css: str) -> Path:
+    """The site's front page: the pages by section."""
     index = Page("index", "invpend: the inverted pendulum of Matsuzaka (1990)", "")
     items, section = [], None
     for p in pages:
@@ -401,12 +415,8 @@ def build_site(out_dir, notebooks_dir, *, lecturer: bool = False, repository: st
             "<p>Modelling and control of an inverted pendulum, rebuilt, checked and taught. Every page "
             "shows the outputs stored with its notebook; launch it in Binder to run it.</p>"
             + "".join(items) + "</ol>")
-    (out / "index.html").write_text(_page_html(index.title, body, _nav(pages, index, lecturer), "", "_static",
-                                               binder_url("00_course_map.ipynb", repository), lecturer,
-                                               pygments_css), encoding="utf-8")
-    written.insert(0, out / "index.html")
-    (out / "build.json").write_text(json.dumps({"pages": [str(p.relative_to(out)) for p in written],
-                                                "lecturer": lecturer,
-                                                "seconds": round(time.perf_counter() - t0, 2)}, indent=1),
-                                    encoding="utf-8")
-    return written
+    path = out / "index.html"
+    path.write_text(_page_html(index.title, body, _nav(pages, index, lecturer), "", "_static",
+                               binder_url("00_course_map.ipynb", repository), lecturer, pygments_css),
+                    encoding="utf-8")
+    return path
