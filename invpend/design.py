@@ -32,6 +32,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ._checks import positive as _positive, real_vector as _real_vector
+from .numerics import expm as _expm
 
 
 class _Control:
@@ -402,7 +403,7 @@ def discrete_observer_gain(A, C, poles, dt):
     A = _square("A", A)
     dt = _positive("dt", dt)
     p = _conjugate_closed(poles, A.shape[0])
-    Ad = sla.expm(A * dt)
+    Ad = _expm(A * dt)
     return observer_gain(Ad, C, np.exp(p * dt)), Ad
 
 
@@ -505,7 +506,7 @@ def closed_loop_response(A, B, K, x0, t_final=5.0, n_points=2001):
     if n_points < 2:
         raise ValueError(f"n_points must be at least 2, got {n_points!r}")
     t = np.linspace(0.0, _positive("t_final", t_final), n_points)
-    step = sla.expm((A + B @ K[None, :]) * (t[1] - t[0]))
+    step = _expm((A + B @ K[None, :]) * (t[1] - t[0]))
     X = np.empty((t.size, n))
     X[0] = x0
     for i in range(1, t.size):

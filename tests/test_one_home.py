@@ -14,14 +14,17 @@ PACKAGE = Path(__file__).resolve().parent.parent / "invpend"
 # formula -> (regular expression of its shape, home module, modules with a known copy)
 FORMULAS = {
     "RK4 step (h/6 weights)": (r"h\s*/\s*6\.0", "numerics.py", set()),
-    "matrix exponential": (r"\bexpm\((?!1)", "numerics.py", {"design.py", "replication.py"}),
+    "matrix exponential": (r"\bexpm\((?!1)", "numerics.py", {"replication.py"}),
     # export.py holds the C controller's source text, which must round in C: not a copy
     "converter rounding floor(. + 0.5)": (r"floor\(.*\+ 0\.5\)", "hardware.py",
                                           {"controller.py", "calibration.py", "export.py"}),
     "printed Δ (m + M) J + m L²": (r"\((?:\w+\.)?m \+ (?:\w+\.)?M\) \* (?:\w+\.)?J \+ (?:\w+\.)?m \* (?:\w+\.)?L\s*\*\*\s*2",
-                                   "derivation.py", {"design.py", "replication.py"}),
+                                   "derivation.py", {"replication.py"}),
     "the sampling period 0.00366": (r"(?<![\w.])0\.00366\b", None, {"controller.py"}),
     "mass-matrix determinant a11 a22 - a12²": (r"a11\s*\*\s*a22\s*-\s*a12\s*\*\s*a12", "model.py", set()),
+    "four finite gains checked by hand": (r"\bK\.shape != \(4,\) or not np\.all\(np\.isfinite\(K\)\)", None,
+                                          {"kalman.py", "swing_up.py"}),
+    "walk to the ends of a run of True": (r"while \w+ > 0 and \w+\[\w+ - 1\]", "numerics.py", set()),
 }
 
 
@@ -48,7 +51,7 @@ def test_each_formula_has_one_home(name):
     pattern, home, pending = FORMULAS[name]
     found = _where(pattern)
     extra = {f: lines for f, lines in found.items() if f != home and f not in pending}
-    assert not extra, f"{name}: a copy outside {home or 'invpend.paper'}: {extra}"
+    assert not extra, f"{name}: a copy outside {home or 'its one home'}: {extra}"
     if home is not None:
         assert home in found, f"{name}: not found in its home {home}"
 
@@ -60,3 +63,6 @@ def test_the_search_finds_a_copy():
     assert not re.search(FORMULAS["matrix exponential"][0], "np.expm1(x)")
     assert re.search(FORMULAS["printed Δ (m + M) J + m L²"][0], "d = (p.m + p.M) * p.J + p.m * p.L**2")
     assert re.search(FORMULAS["the sampling period 0.00366"][0], "dt=0.00366)")
+    assert re.search(FORMULAS["four finite gains checked by hand"][0],
+                     "if K.shape != (4,) or not np.all(np.isfinite(K)):")
+    assert re.search(FORMULAS["walk to the ends of a run of True"][0], "    while lo > 0 and ok[lo - 1]:")
