@@ -14,13 +14,13 @@ PACKAGE = Path(__file__).resolve().parent.parent / "invpend"
 # formula -> (regular expression of its shape, home module, modules with a known copy)
 FORMULAS = {
     "RK4 step (h/6 weights)": (r"h\s*/\s*6\.0", "numerics.py", set()),
-    "matrix exponential": (r"\bexpm\((?!1)", "numerics.py", {"replication.py"}),
+    "matrix exponential": (r"\bexpm\((?!1)", "numerics.py", set()),
     # export.py holds the C controller's source text, which must round in C: not a copy
     "converter rounding floor(. + 0.5)": (r"floor\(.*\+ 0\.5\)", "hardware.py",
                                           {"controller.py", "calibration.py", "export.py"}),
     "printed Δ (m + M) J + m L²": (r"\((?:\w+\.)?m \+ (?:\w+\.)?M\) \* (?:\w+\.)?J \+ (?:\w+\.)?m \* (?:\w+\.)?L\s*\*\*\s*2",
-                                   "derivation.py", {"replication.py"}),
-    "the sampling period 0.00366": (r"(?<![\w.])0\.00366\b", None, {"controller.py"}),
+                                   "derivation.py", set()),
+    "the sampling period 0.00366": (r"(?<![\w.])0\.00366\b", None, set()),
     "mass-matrix determinant a11 a22 - a12²": (r"a11\s*\*\s*a22\s*-\s*a12\s*\*\s*a12", "model.py", set()),
     "four finite gains checked by hand": (r"\bK\.shape != \(4,\) or not np\.all\(np\.isfinite\(K\)\)", None,
                                           {"kalman.py", "swing_up.py"}),
