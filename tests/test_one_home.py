@@ -66,3 +66,23 @@ def test_the_search_finds_a_copy():
     assert re.search(FORMULAS["four finite gains checked by hand"][0],
                      "if K.shape != (4,) or not np.all(np.isfinite(K)):")
     assert re.search(FORMULAS["walk to the ends of a run of True"][0], "    while lo > 0 and ok[lo - 1]:")
+
+
+@pytest.mark.parametrize("bad", [[1.0, 2.0, 3.0], [1.0, 2.0, 3.0, float("nan")], [True] * 4, [1j, 0, 0, 0],
+                                 "abcd", ["1", "2", "3", "4"], [[1.0, 2.0], [3.0, 4.0]]])
+def test_every_gain_check_is_the_one_validator(bad):
+    """design, compensation, robustness and simulation refuse a bad K with the same one-line message."""
+    import numpy as np
+
+    from invpend import compensation, design, linear_model, paper, robustness, simulation
+
+    A, B = linear_model(paper.table1())
+    K = paper.table2()[1].gains
+    calls = [lambda k: design.closed_loop_poles(A, B, k), lambda k: compensation.LinearLaw(k),
+             lambda k: robustness.loop_transfer(A, B, k), lambda k: simulation.discrete_closed_loop(A, B, k, 0.01)]
+    for call in calls:
+        with pytest.raises(ValueError, match=r"^K must be 4 finite real numbers[^\n]*$"):
+            call(bad)
+        call(K)
+        call(np.reshape(K, (1, 4)))
+        call(np.reshape(K, (4, 1)))
