@@ -89,6 +89,14 @@ def test_swing_up_in_simulate_with_the_rig_converters_and_rail():
     assert not su.catch_metrics(r, rail=0.9 * m["peak_x"])["success"]
 
 
+def test_rig_options_are_the_rig_loop_with_the_swing_up_channel():
+    p, opts = su.rig_options()
+    p0, base = kf.rig_loop_options()
+    assert p == p0 and opts["fall_angle"] is None
+    assert opts["adc"][0] == default_adc()[0] and opts["adc"][1] == su.swing_up_sensor() != default_adc()[1]
+    assert {k: v for k, v in opts.items() if k not in ("adc", "fall_angle")} == {k: v for k, v in base.items() if k != "adc"}
+
+
 def test_table1_pivot_friction_makes_swing_up_impossible():
     pb = su.power_balance(paper.table1())
     assert pb["loss_W"] > pb["max_input_W"]  # ε = 0.049: more lost at the bottom than the cart can put in
@@ -123,3 +131,9 @@ def test_bad_input(kwargs, match):
     args = dict(params=P_RIG, K=K2, dt=DT) | kwargs
     with pytest.raises(ValueError, match=match):
         su.SwingUpController(**args)
+
+
+def test_the_lessons_beyond_the_paper_are_names_of_the_package():
+    for name, module in (("swing_up", su), ("kalman", kf)):
+        assert name in dir(invpend) and getattr(invpend, name) is module
+    assert invpend.robustness.__name__ == "invpend.robustness" and "robustness" in invpend.__all__
