@@ -228,7 +228,8 @@ def _gain_error_bound(A, b, poles):
     (ii) the condition of the triangular controllability matrix,
     sum_k prod_(i<=k) ||A|| / |h_(i+1,i)|, which is how far a perturbation of A of size
     eps ||A|| moves the gains of a nearly uncontrollable pair. Checked against exact rational
-    Ackermann in the tests.
+    Ackermann in the tests. Gains that come out zero (poles at the plant's own eigenvalues)
+    have no relative accuracy: the bound is then infinite.
     """
     n = A.shape[0]
     _, H, _, _, Hs, ps = _scaled_hessenberg(A, b, poles)
@@ -248,7 +249,8 @@ def _gain_error_bound(A, b, poles):
                   for left, (_, p, deg), right in zip(lefts, factors, reversed(rights)))
     with np.errstate(over="ignore", divide="ignore"):
         ctrb = np.sum(np.cumprod(np.linalg.norm(A, 2) / np.abs(np.diag(H, -1))))
-        return float(n * np.finfo(float).eps * (carried / np.linalg.norm(row) + ctrb + n))
+        relative = carried / np.linalg.norm(row) if np.any(row) else math.inf  # K = 0: no relative accuracy
+        return float(n * np.finfo(float).eps * (relative + ctrb + n))
 
 
 def place_gains(A, B, poles) -> np.ndarray:
@@ -300,7 +302,8 @@ def place_gains(A, B, poles) -> np.ndarray:
     if not bound <= GAIN_ERROR_LIMIT:
         raise ValueError(f"poles give gains too ill-conditioned for floating point: their relative "
                          f"error may reach {bound:.2g} (limit {GAIN_ERROR_LIMIT:g}); (A, B) is nearly "
-                         f"uncontrollable or the poles are far from its scale")
+                         f"uncontrollable, the poles are far from its scale, or they are nearly the eigenvalues "
+                         f"of A (K near 0)")
     return K
 
 

@@ -282,6 +282,15 @@ def test_place_gains_refuses_ill_conditioned_gains_and_they_were_wrong():
     assert relative_error(d.place_gains(A, B, poles), exact_ackermann(A, B, poles)) < d.GAIN_ERROR_LIMIT
 
 
+def test_place_gains_refuses_gains_that_are_zero_to_rounding():
+    """Poles at the plant's own eigenvalues need K = 0, which has no relative accuracy: refused;
+    one pole moved off them gives gains of ordinary size, accepted and exact."""
+    A, B = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([0.0, 1.0])
+    with pytest.raises(ValueError, match="^poles .*K near 0"):
+        d.place_gains(A, B, [0.0, 0.0])
+    assert relative_error(d.place_gains(A, B, [0.0, -1.0]), exact_ackermann(A, B, [0.0, -1.0])) < 1e-15
+
+
 def test_closed_loop_poles_sorted_and_equal_to_eig():
     A, B = linear_model(paper.table1())
     K = paper.table2()[0].gains
