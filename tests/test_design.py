@@ -198,9 +198,12 @@ def exact_ackermann(A, B, poles):
     ctrb = sp.Matrix.hstack(*cols)
     eye = sp.eye(n)
     phi = eye
-    for p, degree in d._pole_factors(np.asarray(poles, dtype=complex)):
+    for p in np.asarray(poles, dtype=complex):  # a real factor per real pole, a quadratic per pair
         a, b = sp.Rational(p.real), sp.Rational(p.imag)
-        phi = phi * ((As - a * eye) if degree == 1 else (As * As - 2 * a * As + (a * a + b * b) * eye))
+        if b == 0:
+            phi = phi * (As - a * eye)
+        elif b > 0:
+            phi = phi * (As * As - 2 * a * As + (a * a + b * b) * eye)
     last_row = ctrb.T.LUsolve(sp.Matrix.eye(n)[:, n - 1]).T
     return -np.array([float(k) for k in last_row * phi])
 
