@@ -67,9 +67,13 @@ __all__ = [
 
 def _real_matrix(name, value, shape=None):
     try:
-        arr = np.array(value, dtype=float)
+        arr = np.asarray(value)
+        arr = np.array(arr.astype(float) if arr.dtype.kind == "O" else arr)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a real numeric array, got {value!r}") from None
+    if arr.dtype.kind not in "iuf":  # booleans, complex numbers, strings
+        raise ValueError(f"{name} must be a real numeric array, got dtype {arr.dtype}")
+    arr = arr.astype(float)
     if arr.ndim != 2:
         raise ValueError(f"{name} must be a 2-D array, got shape {arr.shape}")
     if shape is not None and arr.shape != shape:

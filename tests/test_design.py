@@ -169,14 +169,16 @@ def test_place_gains_accepts_one_dimensional_B_and_unsorted_conjugates():
         (None, "short", [-1, -2, -3, -4], "single column"),
         ("rect", None, [-1, -2, -3, -4], "square"),
         ("uncontrollable", None, [-1, -2, -3, -4], "controllable"),
+        ("complexA", None, [-1, -2, -3, -4], "A must be a real numeric array, got dtype complex"),
+        (None, "boolB", [-1, -2, -3, -4], "B must be a real numeric array, got dtype bool"),
     ],
 )
 def test_place_gains_bad_input(A, B, poles, words):
     A0, B0 = linear_model(paper.table1())
     A1 = {None: A0, "nanA": np.where(np.eye(4) == 1, np.nan, A0), "rect": A0[:3],
-          "uncontrollable": np.diag([-1.0, -2.0, -3.0, -4.0])}[A]
+          "uncontrollable": np.diag([-1.0, -2.0, -3.0, -4.0]), "complexA": A0.astype(complex)}[A]
     B1 = {None: B0, "nanB": np.array([[0], [0], [np.inf], [1.0]]), "twocols": np.hstack([B0, B0]),
-          "short": B0[:3]}[B]
+          "short": B0[:3], "boolB": B0 != 0}[B]
     if A == "uncontrollable":
         B1 = np.array([[1.0], [1.0], [0.0], [1.0]])  # the mode at -3 is not reached
     with pytest.raises(ValueError, match=words):
