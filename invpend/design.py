@@ -31,7 +31,8 @@ import warnings
 import numpy as np
 import scipy.linalg as sla
 
-from ._checks import positive as _positive
+from ._checks import positive as _positive, real_vector as _real_vector
+from .numerics import expm as _expm
 
 
 class _Control:
@@ -66,9 +67,13 @@ __all__ = [
 
 def _real_matrix(name, value, shape=None):
     try:
-        arr = np.array(value, dtype=float)
+        arr = np.asarray(value)
+        arr = np.array(arr.astype(float) if arr.dtype.kind == "O" else arr)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a real numeric array, got {value!r}") from None
+    if arr.dtype.kind not in "iuf":  # booleans, complex numbers, strings
+        raise ValueError(f"{name} must be a real numeric array, got dtype {arr.dtype}")
+    arr = arr.astype(float)
     if arr.ndim != 2:
         raise ValueError(f"{name} must be a 2-D array, got shape {arr.shape}")
     if shape is not None and arr.shape != shape:
@@ -93,21 +98,6 @@ def _single_column(name, value, n):
     if arr.shape != (n, 1):
         raise ValueError(f"{name} must be a single column of {n} entries (shape ({n}, 1) or ({n},)), "
                          f"got shape {arr.shape}")
-    return arr
-
-
-def _gain_row(name, value, n):
-    arr = np.asarray(value)
-    if arr.ndim == 2 and arr.shape[0] == 1:
-        arr = arr[0]
-    try:
-        arr = np.array(arr, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real array of {n} gains, got {value!r}") from None
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must have {n} entries (shape ({n},) or (1, {n})), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must contain only finite numbers")
     return arr
 
 
@@ -151,6 +141,9 @@ def _from_control(K_control) -> np.ndarray:
 
 # ----------------------------------------------------------------------------- pole placement
 
+#: place_gains refuses gains whose rounding-error bound exceeds this relative error.
+GAIN_ERROR_LIMIT = 1e-6
+
 
 def _controller_hessenberg(A, b):
     """Orthogonal T with T^T b = beta e1 and H = T^T A T upper Hessenberg (controller-Hessenberg form)."""
@@ -178,6 +171,31 @@ def _controllability_margin(A, b):
     return min(sub)
 
 
+def _pole_factors(poles):
+    """phi(s) = prod (s - p_i) as real factors: (p, 1) for a real pole, (p, 2) for the pair p, conj(p)."""
+    n = len(poles)
+    done = np.zeros(n, dtype=bool)
+    factors = []
+    for i, p in enumerate(poles):
+        if done[i]:
+            continue
+        done[i] = True
+        if p.imag != 0:
+            done[next(k for k in range(n) if not done[k] and poles[k] == np.conj(p))] = True
+        factors.append((p, 1 if p.imag == 0 else 2))
+    return factors
+
+
+def _scaled_hessenberg(A, b, poles):
+    """The controller-Hessenberg form, sigma, and H and the poles divided by sigma: the power of
+    two just above max(||H||, |p|), so that phi(H / sigma) stays of order one whatever the size
+    of the poles, and the scaling itself is exact (no rounding)."""
+    T, H, beta = _controller_hessenberg(A, b)
+    top = max(np.linalg.norm(H, 2), float(np.max(np.abs(poles))))
+    sigma = math.ldexp(1.0, math.frexp(top)[1]) if top > 0 else 1.0
+    return T, H, beta, sigma, H / sigma, poles / sigma
+
+
 def _ackermann_hessenberg(A, b, poles):
     """Single-input pole placement (Ackermann's formula) in controller-Hessenberg coordinates.
 
@@ -185,48 +203,70 @@ def _ackermann_hessenberg(A, b, poles):
     Hessenberg, so the controllability matrix is upper triangular with diagonal
     beta, beta h21, beta h21 h32, ...; the last row of its inverse is e_n^T / (beta prod h).
     Ackermann's formula then gives the paper's gain (v = K z) without inverting anything:
-    K_z = -e_n^T phi(H) / (beta prod h), phi(s) = prod (s - p_i), evaluated as a product of
-    real linear and quadratic factors acting on a row vector. Back to x: K = K_z T^T.
+    K_z = -e_n^T phi(H) / (beta prod h), phi(s) = prod (s - p_i), evaluated on H / sigma as a
+    product of real linear and quadratic factors acting on a row vector, then scaled back:
+    K_z = -sigma e_n^T phi(H / sigma) / (beta prod (h / sigma)). Back to x: K = K_z T^T.
+    Gains too large for a float come out infinite.
+    """
+    T, H, beta, sigma, Hs, ps = _scaled_hessenberg(A, b, poles)
+    row = np.zeros(A.shape[0])
+    row[-1] = 1.0
+    for p, degree in _pole_factors(ps):
+        if degree == 1:
+            row = row @ Hs - p.real * row
+        else:
+            rH = row @ Hs
+            row = rH @ Hs - 2.0 * p.real * rH + abs(p) ** 2 * row
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        Kz = -row / (beta * np.prod(np.diag(Hs, -1))) * sigma
+        return Kz @ T.T
+
+
+def _gain_error_bound(A, b, poles):
+    """First-order bound on the relative error ||dK|| / ||K|| of :func:`_ackermann_hessenberg`.
+
+    With F_j the real factors of phi(H) (H - p I, or H^2 - 2 Re p H + |p|^2 I for a pair), the
+    bound is n eps times the sum of two parts: (i) a backward error of eps ||H|| in H (the
+    Hessenberg reduction and the rounding of each factor) carried through e_n^T F_1 ... F_m,
+    sum_j ||e_n^T F_1..F_(j-1)|| deg_j (||H|| + |p_j|)^deg_j ||F_(j+1)..F_m|| / ||e_n^T phi(H)||;
+    (ii) the condition of the triangular controllability matrix,
+    sum_k prod_(i<=k) ||A|| / |h_(i+1,i)|, which is how far a perturbation of A of size
+    eps ||A|| moves the gains of a nearly uncontrollable pair. Checked against exact rational
+    Ackermann in the tests. Gains that come out zero (poles at the plant's own eigenvalues)
+    have no relative accuracy: the bound is then infinite.
     """
     n = A.shape[0]
-    T, H, beta = _controller_hessenberg(A, b)
-    row = np.zeros(n)
-    row[-1] = 1.0
-    done = np.zeros(n, dtype=bool)
-    for i, p in enumerate(poles):
-        if done[i]:
-            continue
-        done[i] = True
-        if p.imag == 0:
-            row = row @ H - p.real * row
-        else:
-            j = next(k for k in range(n) if not done[k] and poles[k] == np.conj(p))
-            done[j] = True
-            rH = row @ H
-            row = rH @ H - 2.0 * p.real * rH + abs(p) ** 2 * row
-    denom = beta * np.prod(np.diag(H, -1))
-    Kz = -row / denom
-    return Kz @ T.T
-
-
-def _eig_mismatch(A, B, K, poles):
-    """Largest |eig(A + B K) - pole| / max(1, |pole|) after optimal one-to-one matching."""
-    from scipy.optimize import linear_sum_assignment
-
-    eig = np.linalg.eigvals(A + B @ K[None, :])
-    cost = np.abs(eig[:, None] - poles[None, :]) / np.maximum(1.0, np.abs(poles))[None, :]
-    r, c = linear_sum_assignment(cost)
-    return float(cost[r, c].max())
+    _, H, _, _, Hs, ps = _scaled_hessenberg(A, b, poles)
+    eye = np.eye(n)
+    factors = [(Hs - p.real * eye if deg == 1 else Hs @ Hs - 2.0 * p.real * Hs + abs(p) ** 2 * eye,
+                abs(p), deg) for p, deg in _pole_factors(ps)]
+    lefts, row = [], eye[-1]
+    for F, _, _ in factors:
+        lefts.append(np.linalg.norm(row))
+        row = row @ F
+    rights, R = [], eye
+    for F, _, _ in reversed(factors):
+        rights.append(np.linalg.norm(R, 2))
+        R = F @ R
+    h_norm = np.linalg.norm(Hs, 2)
+    carried = sum(left * deg * (h_norm + p) ** deg * right
+                  for left, (_, p, deg), right in zip(lefts, factors, reversed(rights)))
+    with np.errstate(over="ignore", divide="ignore"):
+        ctrb = np.sum(np.cumprod(np.linalg.norm(A, 2) / np.abs(np.diag(H, -1))))
+        relative = carried / np.linalg.norm(row) if np.any(row) else math.inf  # K = 0: no relative accuracy
+        return float(n * np.finfo(float).eps * (relative + ctrb + n))
 
 
 def place_gains(A, B, poles) -> np.ndarray:
     """State-feedback gain K of eq. (38), v = K x, with eig(A + B K) = poles, eqs. (39)-(40).
 
-    For distinct poles this is python-control's ``place`` (sign converted to the paper's v = K x).
-    For repeated or nearly repeated poles (which ``place`` refuses) and as a fallback, it uses
     Ackermann's formula evaluated in controller-Hessenberg coordinates, an orthogonal change of
     basis that makes the controllability matrix triangular (see :func:`_ackermann_hessenberg`);
-    this avoids inverting the controllability matrix as ``control.acker`` does.
+    this avoids inverting the controllability matrix as ``control.acker`` does, accepts repeated
+    poles (which ``control.place`` refuses), and stays accurate for poles far from the plant's
+    own scale (``control.place`` returns gains of the wrong sign for the paper's plant with poles
+    near -1e6). The gains are returned only when a first-order rounding-error bound
+    (:func:`_gain_error_bound`) is at most ``GAIN_ERROR_LIMIT`` relative.
 
     Parameters
     ----------
@@ -246,8 +286,9 @@ def place_gains(A, B, poles) -> np.ndarray:
     ------
     ValueError
         If A is not square or not finite, B is not a single finite column of matching length,
-        the number of poles is not n, the poles are not closed under conjugation, or (A, B) is
-        not controllable.
+        the number of poles is not n, the poles are not closed under conjugation, (A, B) is
+        not controllable, the gains overflow a float, or they are too ill-conditioned for
+        floating point (error bound above ``GAIN_ERROR_LIMIT``).
     """
     A = _square("A", A)
     n = A.shape[0]
@@ -257,20 +298,17 @@ def place_gains(A, B, poles) -> np.ndarray:
     if margin < 1e-10:
         raise ValueError(f"(A, B) must be controllable; its controller-Hessenberg form has a relative "
                          f"subdiagonal of {margin:.2g} (numerically zero), so some mode cannot be moved")
-    scale = max(1.0, float(np.max(np.abs(p))))
-    gaps = np.abs(p[:, None] - p[None, :])
-    np.fill_diagonal(gaps, np.inf)
-    K_ack = _ackermann_hessenberg(A, B, p)
-    if gaps.min() > 1e-6 * scale:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                K_pl = _from_control(ct.place(A, B, p))
-        except (ValueError, np.linalg.LinAlgError):
-            return K_ack
-        if _eig_mismatch(A, B, K_pl, p) <= _eig_mismatch(A, B, K_ack, p):
-            return K_pl
-    return K_ack
+    K = _ackermann_hessenberg(A, B, p)
+    if not np.all(np.isfinite(K)):
+        raise ValueError(f"poles too far from the plant's scale: the gains overflow a float "
+                         f"(largest |pole| {np.max(np.abs(p)):.3g})")
+    bound = _gain_error_bound(A, B, p)
+    if not bound <= GAIN_ERROR_LIMIT:
+        raise ValueError(f"poles give gains too ill-conditioned for floating point: their relative "
+                         f"error may reach {bound:.2g} (limit {GAIN_ERROR_LIMIT:g}); (A, B) is nearly "
+                         f"uncontrollable, the poles are far from its scale, or they are nearly the eigenvalues "
+                         f"of A (K near 0)")
+    return K
 
 
 def closed_loop_poles(A, B, K) -> np.ndarray:
@@ -290,7 +328,7 @@ def closed_loop_poles(A, B, K) -> np.ndarray:
     A = _square("A", A)
     n = A.shape[0]
     B = _single_column("B", B, n)
-    K = _gain_row("K", K, n)
+    K = _real_vector("K", K, n)
     eig = np.linalg.eigvals(A + B @ K[None, :])
     return eig[np.lexsort((eig.imag, eig.real))]
 
@@ -372,7 +410,7 @@ def discrete_observer_gain(A, C, poles, dt):
     A = _square("A", A)
     dt = _positive("dt", dt)
     p = _conjugate_closed(poles, A.shape[0])
-    Ad = sla.expm(A * dt)
+    Ad = _expm(A * dt)
     return observer_gain(Ad, C, np.exp(p * dt)), Ad
 
 
@@ -469,13 +507,13 @@ def closed_loop_response(A, B, K, x0, t_final=5.0, n_points=2001):
     A = _square("A", A)
     n = A.shape[0]
     B = _single_column("B", B, n)
-    K = _gain_row("K", K, n)
-    x0 = _gain_row("x0", x0, n)
+    K = _real_vector("K", K, n)
+    x0 = _real_vector("x0", x0, n)
     n_points = int(n_points)
     if n_points < 2:
         raise ValueError(f"n_points must be at least 2, got {n_points!r}")
     t = np.linspace(0.0, _positive("t_final", t_final), n_points)
-    step = sla.expm((A + B @ K[None, :]) * (t[1] - t[0]))
+    step = _expm((A + B @ K[None, :]) * (t[1] - t[0]))
     X = np.empty((t.size, n))
     X[0] = x0
     for i in range(1, t.size):
@@ -519,10 +557,10 @@ def quadratic_cost(A, B, K, Q, R, x0) -> float:
     A = _square("A", A)
     n = A.shape[0]
     B = _single_column("B", B, n)
-    K = _gain_row("K", K, n)
+    K = _real_vector("K", K, n)
     Q = _real_matrix("Q", Q, (n, n))
     R = float(_real_matrix("R", np.atleast_2d(R), (1, 1))[0, 0])
-    x0 = _gain_row("x0", x0, n)
+    x0 = _real_vector("x0", x0, n)
     Acl = A + B @ K[None, :]
     if np.linalg.eigvals(Acl).real.max() >= 0:
         raise ValueError("A + B K must be asymptotically stable for a finite cost")
@@ -618,7 +656,8 @@ def white_noise_gain(sys, input_index=0, output_index=0) -> float:
     return float(np.sqrt(max((c @ P @ c.T)[0, 0] + d * d, 0.0)))
 
 
-def gain_scale_interval(A, B, K, dt=None, *, velocity="difference", delay=0.0, s_max=10.0, n_grid=240):
+def gain_scale_interval(A, B, K, dt=None, *, velocity="difference", delay=0.0, observer_poles=None,
+                        s_min=1e-3, s_max=10.0, n_grid=240):
     """The interval (s_low, s_high) of gain scale factors s for which the loop with gains s·K is stable.
 
     Eq. (39) with the gains scaled, v = s K x. The inverted pendulum is open-loop unstable, so the
@@ -631,9 +670,9 @@ def gain_scale_interval(A, B, K, dt=None, *, velocity="difference", delay=0.0, s
       :func:`invpend.simulation.discrete_closed_loop`; stable iff its spectral radius is < 1.
 
     The stability measure (max real part, or spectral radius − 1) is evaluated on a logarithmic
-    grid of ``n_grid`` points from 1e-3 to ``s_max`` (with s = 1 added); the ends of the stable
-    run of grid points that contains s = 1 are refined by Brent's method. (A stable stretch
-    narrower than the grid's spacing, about 3 % of s at the default, can be missed.)
+    grid of ``n_grid`` points from ``s_min`` to ``s_max`` (with s = 1 added); the ends of the
+    stable run of grid points that contains s = 1 are refined by Brent's method. (A stable
+    stretch narrower than the grid's spacing, about 3 % of s at the default, can be missed.)
 
     Parameters
     ----------
@@ -647,15 +686,18 @@ def gain_scale_interval(A, B, K, dt=None, *, velocity="difference", delay=0.0, s
         Sampled loop only: how ẋ, θ̇ are estimated (section 6: backward differences).
     delay : float
         Sampled loop only: computation delay [samples].
-    s_max : float
-        Largest scale factor searched.
+    observer_poles : array_like, optional
+        Sampled loop with ``velocity="observer"`` only: the observer's s-plane poles.
+    s_min, s_max : float
+        Smallest and largest scale factor searched (s_min < 1 < s_max).
     n_grid : int
         Grid points of the scan.
 
     Returns
     -------
     s_low, s_high : float
-        s_low < 1 < s_high; ``s_high`` is ``inf`` when the loop stays stable up to ``s_max``.
+        s_low < 1 < s_high; ``s_low`` is 0.0 when the loop stays stable down to ``s_min``,
+        ``s_high`` is ``inf`` when it stays stable up to ``s_max``.
 
     Raises
     ------
@@ -665,59 +707,64 @@ def gain_scale_interval(A, B, K, dt=None, *, velocity="difference", delay=0.0, s
     """
     from scipy.optimize import brentq
 
-    from .simulation import discrete_closed_loop
+    from .numerics import run_around
 
     A = _square("A", A)
     Bm = _single_column("B", B, A.shape[0])
-    Kv = _gain_row("K", K, A.shape[0])
-    s_max = _positive("s_max", s_max)
-    if s_max <= 1.0:
-        raise ValueError(f"s_max must exceed 1, got {s_max!r}")
+    Kv = _real_vector("K", K, A.shape[0])
+    s_min, s_max = _positive("s_min", s_min), _positive("s_max", s_max)
+    if not s_min < 1.0 < s_max:
+        raise ValueError(f"s_min must be below 1 and s_max must exceed 1, got s_min={s_min!r}, s_max={s_max!r}")
     if isinstance(n_grid, bool) or not isinstance(n_grid, (int, np.integer)) or n_grid < 10:
         raise ValueError(f"n_grid must be an integer >= 10, got {n_grid!r}")
-    if dt is None:
-        if velocity != "difference" or delay != 0.0:
-            raise ValueError("velocity and delay apply to the sampled loop only: give dt as well")
-
-        def measure(s):
-            return float(np.max(np.linalg.eigvals(A + Bm @ (s * Kv)[None, :]).real))
-    else:
-        dt = _positive("dt", dt)
-
-        def loop(s):
-            return discrete_closed_loop(A, Bm, s * Kv, dt, velocity=velocity, delay=delay)[0]
-
-        # With exact states or differences the loop matrix is affine in s (the gains enter the
-        # command rows linearly): Phi(s) = Phi(0) + s (Phi(1) - Phi(0)). Checked at s = 2, and
-        # used when it holds (the observer's default poles depend on K: then each s is built).
-        phi0, phi1 = loop(0.0), loop(1.0)
-        affine = np.allclose(loop(2.0), 2.0 * phi1 - phi0, rtol=1e-12, atol=1e-12)
-
-        def measure(s):
-            phi = phi0 + s * (phi1 - phi0) if affine else loop(s)
-            return float(np.max(np.abs(np.linalg.eigvals(phi)))) - 1.0
-
-    grid = np.union1d(np.geomspace(1e-3, s_max, int(n_grid)), [1.0])
-    values = np.array([measure(s) for s in grid])
-    stable = values < 0
+    if dt is None and (velocity != "difference" or delay != 0.0 or observer_poles is not None):
+        raise ValueError("velocity, delay and observer_poles apply to the sampled loop only: give dt as well")
+    measure = _scale_measure(A, Bm, Kv, dt, velocity=velocity, delay=delay, observer_poles=observer_poles)
+    grid = np.union1d(np.geomspace(s_min, s_max, int(n_grid)), [1.0])
+    stable = np.array([measure(s) for s in grid]) < 0
     i1 = int(np.flatnonzero(grid == 1.0)[0])
     if not stable[i1]:
-        runs, start = [], None
-        for i, ok in enumerate(stable):
-            if ok and start is None:
-                start = i
-            if start is not None and (not ok or i == grid.size - 1):
-                runs.append(f"{grid[start]:.3g}..{grid[i if ok else i - 1]:.3g}")
-                start = None
-        where = f"stable on the grid only for s in {', '.join(runs)}" if runs else \
-            f"no s in 0.001..{s_max:g} is stable"
-        raise ValueError(f"K must give a stable loop at s = 1 (the gains as they are); {where}")
-    lo = i1
-    while lo > 0 and stable[lo - 1]:
-        lo -= 1
-    hi = i1
-    while hi < grid.size - 1 and stable[hi + 1]:
-        hi += 1
+        raise ValueError(f"K must stabilise the loop at s = 1 (the gains as they are); {_stable_runs(grid, stable)}")
+    lo, hi = run_around(stable, i1)
     s_low = 0.0 if lo == 0 else float(brentq(measure, grid[lo - 1], grid[lo], xtol=1e-12, rtol=1e-10))
     s_high = math.inf if hi == grid.size - 1 else float(brentq(measure, grid[hi], grid[hi + 1], xtol=1e-12, rtol=1e-10))
     return s_low, s_high
+
+
+def _scale_measure(A, B, K, dt, **loop):
+    """A continuous function of the gain scale s, negative exactly when the loop with s K is stable:
+    max Re eig(A + B s K) (``dt`` None), else the sampled loop's spectral radius minus 1."""
+    if dt is None:
+        return lambda s: float(np.max(np.linalg.eigvals(A + B @ (s * K)[None, :]).real))
+    from .simulation import discrete_closed_loop
+
+    dt = _positive("dt", dt)
+
+    def loop_matrix(s):
+        return discrete_closed_loop(A, B, s * K, dt, **loop)[0]
+
+    # With exact states or differences the loop matrix is affine in s (the gains enter the
+    # command rows linearly): Phi(s) = Phi(0) + s (Phi(1) - Phi(0)). Checked at s = 2, and
+    # used when it holds (the observer's default poles depend on K: then each s is built).
+    phi0, phi1 = loop_matrix(0.0), loop_matrix(1.0)
+    affine = np.allclose(loop_matrix(2.0), 2.0 * phi1 - phi0, rtol=1e-12, atol=1e-12)
+
+    def measure(s):
+        phi = phi0 + s * (phi1 - phi0) if affine else loop_matrix(s)
+        return float(np.max(np.abs(np.linalg.eigvals(phi)))) - 1.0
+
+    return measure
+
+
+def _stable_runs(grid, stable) -> str:
+    """The stable stretches of a scan, as text for an error message."""
+    runs, start = [], None
+    for i, ok in enumerate(stable):
+        if ok and start is None:
+            start = i
+        if start is not None and (not ok or i == grid.size - 1):
+            runs.append(f"{grid[start]:.3g}..{grid[i if ok else i - 1]:.3g}")
+            start = None
+    if not runs:
+        return f"no s in {grid[0]:g}..{grid[-1]:g} is stable"
+    return f"stable on the grid only for s in {', '.join(runs)}"
