@@ -64,7 +64,10 @@ class Pty:
         def run():
             time.sleep(start)
             for i, line in enumerate(lines):
-                os.write(self.master, (line + "\r\n").encode("ascii"))
+                try:
+                    os.write(self.master, (line + "\r\n").encode("ascii"))
+                except OSError:  # the test is over and the port closed: a device unplugged
+                    return
                 if delay and i % 50 == 0:
                     time.sleep(delay)
             time.sleep(hold)
