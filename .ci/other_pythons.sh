@@ -6,7 +6,7 @@
 # The two Pythons come from pyproject.toml (requires-python and the newest "Python :: 3.N"
 # classifier). A Python this machine does not have is reported and fails the run: a supported
 # Python that nothing tested is a claim, not a fact. Fresh venvs each run, installed with uv
-# (about ten times less CPU than pip here). The two test runs go side by side, one process each;
+# (about ten times less CPU than pip here), bytecode compiled at install. The two test runs go side by side, one process each;
 # tests that execute notebooks and a few whose cost is tooling, not the package, are skipped
 # (.ci/other_pythons.py says which and why): the main run does all of them.
 set -euo pipefail
@@ -71,7 +71,7 @@ install() {  # label, X.Y, install arguments...: a fresh venv at $work/label
     fi
     echo "== $label: $py ($("$py" -c 'import sys; print(sys.version.split()[0])'))"
     local venv="$work/$label"
-    if ! { "$uv" venv -q -p "$py" "$venv" && VIRTUAL_ENV="$venv" "$uv" pip install -q "$@"; }; then
+    if ! { "$uv" venv -q -p "$py" "$venv" && VIRTUAL_ENV="$venv" "$uv" pip install -q --compile-bytecode "$@"; }; then
         failed+=("$label: install failed"); rm -rf "$venv"; return
     fi
     echo "   installed in $((SECONDS - t0))s: $(VIRTUAL_ENV="$venv" "$uv" pip freeze 2>/dev/null |

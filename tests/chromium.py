@@ -28,12 +28,19 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-@contextlib.contextmanager
-def browser():
-    """A fresh headless Chromium (new empty profile), closed on exit."""
+def require_browser():
+    """Playwright's sync API; skips the test when Playwright or Debian's chromium is missing
+    (called first by a fixture, so that nothing is built for a test that will skip)."""
     sync_api = pytest.importorskip("playwright.sync_api")
     if not Path(EXECUTABLE).is_file():
         pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    return sync_api
+
+
+@contextlib.contextmanager
+def browser():
+    """A fresh headless Chromium (new empty profile), closed on exit."""
+    sync_api = require_browser()
     with tempfile.TemporaryDirectory() as profile, sync_api.sync_playwright() as pw:
         context = pw.chromium.launch_persistent_context(profile, executable_path=EXECUTABLE, headless=True,
                                                         args=FLAGS, viewport={"width": 1280, "height": 900})

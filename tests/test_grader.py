@@ -82,7 +82,7 @@ def test_an_endless_loop_times_out_with_its_rows(tmp_path):
     loop.cells.insert(3, nbformat.v4.new_code_cell("while True:\n    pass"))
     (tmp_path / "s" / "eve").mkdir(parents=True)
     nbformat.write(loop, tmp_path / "s" / "eve" / "00_course_map.ipynb")
-    rows = grade(tmp_path / "s", tmp_path / "o", timeout=8, progress=None)
+    rows = grade(tmp_path / "s", tmp_path / "o", timeout=5, progress=None)
     assert {r["exercise"] for r in rows} == {e.id for e in catalogue() if e.notebook == "00_course_map.ipynb"}
     assert all("timed out" in r["feedback"] for r in rows if r["exercise"] == "00.2")
     assert all(r["points"] == 0 for r in rows)
@@ -103,8 +103,14 @@ def test_submissions_are_never_modified(graded):
     assert _hashes(subs) == before
 
 
-def test_two_shards_merged_equal_one_run(graded, tmp_path):
-    subs, _before, one, _rows = graded
+def test_two_shards_merged_equal_one_run(tmp_path):
+    subs = tmp_path / "subs"
+    lect = nbformat.read(NOTEBOOKS / "00_course_map.ipynb", as_version=4)
+    for student, nb in (("alice", lect), ("bob", student_notebook(lect)), ("carol", lect)):
+        (subs / student).mkdir(parents=True)
+        nbformat.write(nb, subs / student / "00_course_map.ipynb")
+    one = tmp_path / "one"
+    grade(subs, one, timeout=150, jobs=2, progress=None)
     grade(subs, tmp_path / "s1", timeout=150, jobs=2, shard=(1, 2), progress=None)
     grade(subs, tmp_path / "s2", timeout=150, jobs=2, shard=(2, 2), progress=None)
     assert _read(tmp_path / "s1") and _read(tmp_path / "s2") and _read(tmp_path / "s1") != _read(tmp_path / "s2")

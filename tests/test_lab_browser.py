@@ -15,7 +15,7 @@ import urllib.request
 import nbformat
 import pytest
 
-from chromium import REPO, SCREENSHOTS, block_other_hosts, browser, free_port
+from chromium import REPO, SCREENSHOTS, block_other_hosts, browser, free_port, require_browser
 
 NOTEBOOK = "10_lqr_and_explorer.ipynb"
 # Record the title of every figure the explorer draws (it prints the gains K into the title).
@@ -34,6 +34,7 @@ REPORT = "print('TITLES', len(_explorer_titles), *_explorer_titles, sep='\\n')"
 
 @pytest.fixture
 def jupyterlab(tmp_path):
+    require_browser()
     shutil.copytree(REPO / "notebooks", tmp_path / "notebooks")
     port, token = free_port(), "invpend-browser-test"
     env = dict(os.environ, JUPYTER_CONFIG_DIR=str(tmp_path / "config"), JUPYTER_RUNTIME_DIR=str(tmp_path / "rt"),

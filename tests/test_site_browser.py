@@ -13,7 +13,7 @@ from urllib.parse import urljoin, urlsplit
 
 import pytest
 
-from chromium import REPO, SCREENSHOTS, block_other_hosts, browser, free_port
+from chromium import REPO, SCREENSHOTS, block_other_hosts, browser, free_port, require_browser
 from invpend.site import build_site
 
 SITE = REPO / "build" / "site"
@@ -37,6 +37,7 @@ PAGE_STATE = """() => {
 
 @pytest.fixture(scope="module")
 def site():
+    require_browser()
     t0 = time.perf_counter()
     pages = build_site(SITE, REPO / "notebooks")
     seconds = time.perf_counter() - t0
