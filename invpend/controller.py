@@ -364,17 +364,23 @@ class DigitalController:
             self.stopped = True
             v = 0.0
         else:
-            k1, k2, k3, k4 = c.gains
-            v = k1 * (x - self.x_ref) + k2 * th + k3 * xd + k4 * thd
-            if c.boost != 1.0:
-                q = th / c.boost_theta_width
-                v = (1.0 + (c.boost - 1.0) * math.exp(-0.5 * (q * q))) * v
+            v = self._command(x, th, xd, thd)
             if v > c.v_limit:
                 v = c.v_limit
             if v < -c.v_limit:
                 v = -c.v_limit
         self.x, self.theta, self.xdot, self.thetadot, self.v = x, th, xd, thd, v
         return dac_word(c.dac, v)
+
+    def _command(self, x: float, th: float, xd: float, thd: float) -> float:
+        """Step 5: the control law (38), summed left to right, and the optional gain boost."""
+        c = self.config
+        k1, k2, k3, k4 = c.gains
+        v = k1 * (x - self.x_ref) + k2 * th + k3 * xd + k4 * thd
+        if c.boost != 1.0:
+            q = th / c.boost_theta_width
+            v = (1.0 + (c.boost - 1.0) * math.exp(-0.5 * (q * q))) * v
+        return v
 
     def run(self, x_words, theta_words) -> np.ndarray:
         """Step through two equal-length sequences of A/D words; the D/A words as an int array.

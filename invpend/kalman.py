@@ -42,7 +42,7 @@ import math
 import numpy as np
 import scipy.linalg as sla
 
-from ._checks import non_negative as _nonneg, positive as _positive, real as _real
+from ._checks import non_negative as _nonneg, positive as _positive, real as _real, real_vector as _real_vector
 from .hardware import Quantizer
 
 __all__ = [
@@ -231,18 +231,38 @@ class LQGController:
         from .simulation import zoh
 
         A, B = _plant(A, B)
-        K = np.asarray(K, dtype=float).reshape(-1)
-        if K.shape != (4,) or not np.all(np.isfinite(K)):
-            raise ValueError(f"K must be 4 finite gains (v = K x), got {K!r}")
-        self.dt = _positive("dt", dt)
-        self.M = kalman_gain(A, B, self.dt)[0] if M is None else np.asarray(M, dtype=float)
+        dt = _positive("dt", dt)
+        M = kalman_gain(A, B, dt)[0] if M is None else M
+        Phi, Gam = zoh(A, B, dt)
+        self._set(Phi, Gam, K, dt, M, k_i, v_max)
+
+    @classmethod
+    def from_sampled(cls, Phi, Gam, K, dt, M, k_i=0.0, v_max=None) -> "LQGController":
+        """The controller from the sampled plant itself: Φ (4, 4) and Γ (4,) of eq. (25) sampled
+        with a zero-order hold, e.g. the numbers an exported filter sends in its log header.
+
+        Raises
+        ------
+        ValueError
+            If Φ, Γ or M is misshaped or not finite, or another argument is invalid (as the constructor).
+        """
+        Phi = np.asarray(Phi, dtype=float)
+        Gam = np.asarray(Gam, dtype=float)
+        if Phi.shape != (4, 4) or Gam.size != 4 or not (np.all(np.isfinite(Phi)) and np.all(np.isfinite(Gam))):
+            raise ValueError(f"Phi must be a finite (4, 4) and Gam a finite (4,) array, got shapes {Phi.shape}, {Gam.shape}")
+        self = cls.__new__(cls)
+        self._set(Phi, Gam.reshape(4, 1), K, _positive("dt", dt), M, k_i, v_max)
+        return self
+
+    def _set(self, Phi, Gam, K, dt, M, k_i, v_max):
+        self.M = np.asarray(M, dtype=float)
         if self.M.shape != (4, 2) or not np.all(np.isfinite(self.M)):
             raise ValueError(f"M must be a finite (4, 2) filter gain, got shape {self.M.shape}")
-        self.K = K
+        self.K = _real_vector("K", K)
+        self.dt = dt
         self.k_i = _real("k_i", k_i)
         self.v_max = None if v_max is None else _positive("v_max", v_max)
-        self.Phi, Gam = zoh(A, B, self.dt)
-        self.Gam = Gam[:, 0]
+        self.Phi, self.Gam = Phi, Gam[:, 0]
         self.reset()
 
     def reset(self):

@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 
-from ._checks import positive as _positive, real as _real
+from ._checks import positive as _positive, real as _real, real_vector as _real_vector
 from .hardware import Quantizer
 from .params import PendulumParams
 
@@ -147,10 +147,7 @@ class SwingUpController:
     def __init__(self, params, K, dt, a_max=4.0, k_energy=30.0, centre_omega=2.0, centre_zeta=0.7,
                  catch_angle=0.3, release_angle=0.6, v_max=10.0):
         self.params = _params(params)
-        K = np.asarray(K, dtype=float).reshape(-1)
-        if K.shape != (4,) or not np.all(np.isfinite(K)):
-            raise ValueError(f"K must be 4 finite gains (v = K x), got {K!r}")
-        self.K = K
+        self.K = _real_vector("K", K)
         self.dt = _positive("dt", dt)
         self.a_max = _positive("a_max", a_max)
         self.k_energy = _positive("k_energy", k_energy)

@@ -22,8 +22,7 @@ FORMULAS = {
                                    "derivation.py", set()),
     "the sampling period 0.00366": (r"(?<![\w.])0\.00366\b", None, set()),
     "mass-matrix determinant a11 a22 - a12²": (r"a11\s*\*\s*a22\s*-\s*a12\s*\*\s*a12", "model.py", set()),
-    "four finite gains checked by hand": (r"\bK\.shape != \(4,\) or not np\.all\(np\.isfinite\(K\)\)", None,
-                                          {"kalman.py", "swing_up.py"}),
+    "four finite gains checked by hand": (r"\bK\.shape != \(4,\) or not np\.all\(np\.isfinite\(K\)\)", None, set()),
     "walk to the ends of a run of True": (r"while \w+ > 0 and \w+\[\w+ - 1\]", "numerics.py", set()),
 }
 
@@ -71,15 +70,17 @@ def test_the_search_finds_a_copy():
 @pytest.mark.parametrize("bad", [[1.0, 2.0, 3.0], [1.0, 2.0, 3.0, float("nan")], [True] * 4, [1j, 0, 0, 0],
                                  "abcd", ["1", "2", "3", "4"], [[1.0, 2.0], [3.0, 4.0]]])
 def test_every_gain_check_is_the_one_validator(bad):
-    """design, compensation, robustness and simulation refuse a bad K with the same one-line message."""
+    """design, compensation, robustness, simulation, kalman and swing_up refuse a bad K with the same one-line
+    message."""
     import numpy as np
 
-    from invpend import compensation, design, linear_model, paper, robustness, simulation
+    from invpend import compensation, design, kalman, linear_model, paper, robustness, simulation, swing_up
 
     A, B = linear_model(paper.table1())
     K = paper.table2()[1].gains
     calls = [lambda k: design.closed_loop_poles(A, B, k), lambda k: compensation.LinearLaw(k),
-             lambda k: robustness.loop_transfer(A, B, k), lambda k: simulation.discrete_closed_loop(A, B, k, 0.01)]
+             lambda k: robustness.loop_transfer(A, B, k), lambda k: simulation.discrete_closed_loop(A, B, k, 0.01),
+             lambda k: kalman.LQGController(A, B, k, 0.01), lambda k: swing_up.SwingUpController(paper.table1(), k, 0.01)]
     for call in calls:
         with pytest.raises(ValueError, match=r"^K must be 4 finite real numbers[^\n]*$"):
             call(bad)
