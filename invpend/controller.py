@@ -27,8 +27,10 @@ conversions (IEEE double arithmetic, the same operations in the same order as th
 7. Volts to the D/A word: ``floor((v - v_low)/lsb + 0.5)`` (offset binary) or
    ``floor(v/lsb + 0.5)`` as a 12-bit two's-complement pattern, clipped to the codes.
 
-Not included: an observer (section 7 found it no better than differences). The paper gives no
-shape or numbers for its gain increase near the equilibrium; step 5's is the course's.
+Not included: section 7's observer (found no better than differences). Beyond the paper,
+:class:`KalmanDigitalController` is the loop with a steady-state Kalman filter in place of
+steps 3 and 5 (``export-controller --estimator kalman``). The paper gives no shape or numbers
+for its gain increase near the equilibrium; step 5's is the course's.
 
 The same loop with ``gains = (-K1, 0, 0, 0)``, ``mode="position"`` and a step of the set
 point (``step_m`` at ``step_time_s``: x_ref = x_ref0 + step_m from the first sample with
@@ -53,6 +55,10 @@ from .calibration import NOMINAL_ADC, NOMINAL_DAC, NOMINAL_THETA, NOMINAL_X, Con
 __all__ = [
     "ControllerConfig",
     "DigitalController",
+    "KalmanDigitalController",
+    "kalman_controller",
+    "check_estimator",
+    "ESTIMATORS",
     "adc_volts",
     "dac_word",
     "quantisation_steps",
@@ -397,6 +403,150 @@ class DigitalController:
         return np.array([self.step(int(a), int(b)) for a, b in zip(xw, tw)], dtype=np.int64)
 
 
+#: The estimators of the exported loop: section 6's backward differences, or the Kalman filter.
+ESTIMATORS = ("differences", "kalman")
+
+#: The log header keys that carry the exported Kalman filter's numbers (row by row, %.17g).
+_KALMAN_KEYS = {"kalman_phi": (4, 4), "kalman_gamma": (4,), "kalman_m": (4, 2)}
+
+
+def check_estimator(estimator, config: ControllerConfig, model=None) -> str:
+    """``estimator`` checked against :data:`ESTIMATORS` and against what the Kalman loop can run:
+    balancing, without a gain boost; ``model`` (the filter's plant) only with "kalman".
+
+    Raises
+    ------
+    ValueError
+        If ``estimator`` is unknown, or "kalman" with ``config.mode`` not "balance" or a gain
+        boost, or ``model`` is given with "differences".
+    """
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
+    if estimator != "kalman":
+        if model is not None:
+            raise ValueError("model is the Kalman filter's plant: it needs estimator='kalman'")
+        return estimator
+    if config.mode != "balance" or config.boost != 1.0:
+        raise ValueError(f"estimator 'kalman' is for balancing without a gain boost, got mode {config.mode!r} and "
+                         f"boost {config.boost!r}")
+    return estimator
+
+
+def kalman_controller(config: ControllerConfig, model=None):
+    """The Kalman filter that ``estimator="kalman"`` exports: an :class:`invpend.kalman.LQGController`.
+
+    The configuration's gains, Δt and saturation (the filter predicts with the clipped command);
+    R from its converters and calibration (q²/12 per channel, q the A/D step in m and rad:
+    :func:`invpend.kalman.measurement_noise`), the stated process noise of
+    :func:`invpend.kalman.process_noise`, on the linear plant (eq. (25)) of ``model``.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+    model : PendulumParams, optional
+        The filter's model; default the reconstructed plant Table 2 was designed on
+        (:func:`invpend.table2.design_plant`).
+    """
+    from .hardware import Quantizer
+    from .kalman import LQGController, kalman_gain, measurement_noise
+    from .model import linear_model
+    from .params import PendulumParams
+
+    if not isinstance(config, ControllerConfig):
+        raise ValueError(f"config must be a ControllerConfig, got {config!r}")
+    if model is None:
+        from .table2 import design_plant
+
+        model = design_plant().params
+    if not isinstance(model, PendulumParams):
+        raise ValueError(f"model must be a PendulumParams, got {type(model).__name__}")
+    A, B = linear_model(model)
+    lsb = (config.adc.v_high - config.adc.v_low) / 2**config.adc.bits
+    half = 2 ** (config.adc.bits - 1)
+    steps = [lsb * abs(ch.gain) for ch in (config.x_channel, config.theta_channel)]
+    R = measurement_noise(adc=tuple(Quantizer(-q * half, q * half, config.adc.bits) for q in steps))
+    M = kalman_gain(A, B, config.dt, R=R)[0]
+    return LQGController(A, B, config.gains, config.dt, M=M, v_max=config.v_limit)
+
+
+class KalmanDigitalController(DigitalController):
+    """The exported loop with ``estimator="kalman"``, sample by sample, as its C code runs it.
+
+    Steps 1-4, 6 and 7 of the module docstring as :class:`DigitalController` (converters,
+    calibration, guard, watchdog and limit switches, saturation, D/A word); step 5 is the
+    filter's: ``v = filt.step((x - x_ref, θ))``, the current estimate x̂ and v = K x̂ of
+    :class:`invpend.kalman.LQGController` (the backward differences are still computed, as in
+    the C, but not used). The filter is not stepped while the controller is stopped, and
+    :meth:`reset` restarts it.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        Balancing, without a gain boost (:func:`check_estimator`).
+    filt : invpend.kalman.LQGController, optional
+        The filter; default :func:`kalman_controller` of ``config`` (the exported one).
+    """
+
+    def __init__(self, config: ControllerConfig, filt=None):
+        from .kalman import LQGController
+
+        if not isinstance(config, ControllerConfig):
+            raise ValueError(f"config must be a ControllerConfig, got {config!r}")
+        check_estimator("kalman", config)
+        filt = kalman_controller(config) if filt is None else filt
+        if not isinstance(filt, LQGController):
+            raise ValueError(f"filt must be an invpend.kalman.LQGController, got {type(filt).__name__}")
+        self.filter = filt
+        super().__init__(config)
+
+    def reset(self) -> None:
+        """Forget the previous sample, release the guard and restart the filter."""
+        super().reset()
+        self.filter.reset()
+
+    def _command(self, x: float, th: float, xd: float, thd: float) -> float:
+        return self.filter.step((x - self.x_ref, th))
+
+    def log_header(self, version: str | None = None) -> dict:
+        """The log header the exported Kalman loop sends: :meth:`ControllerConfig.log_header`, the
+        controller's name, ``estimator: kalman`` and the filter's Φ, Γ and M (what a replay needs)."""
+        from . import __version__
+
+        h = self.config.log_header(version)
+        f = self.filter
+        h.update(controller=f"invpend exported Kalman filter controller {version or __version__}", estimator="kalman")
+        for key, a in zip(_KALMAN_KEYS, (f.Phi, f.Gam, f.M)):
+            h[key] = " ".join(repr(float(v)) for v in np.ravel(a))
+        return h
+
+    @classmethod
+    def from_log_header(cls, header: dict) -> "KalmanDigitalController":
+        """The controller a log of the exported Kalman loop describes (:meth:`log_header`'s keys).
+
+        Raises
+        ------
+        ValueError
+            If a key is missing or a filter key does not hold its numbers (the message names it).
+        """
+        from .kalman import LQGController
+
+        config = ControllerConfig.from_log_header(header)
+        missing = [k for k in _KALMAN_KEYS if k not in header]
+        if missing:
+            raise ValueError(f"header lacks {', '.join(missing)}: the Kalman filter's numbers, without which its "
+                             "log cannot be replayed")
+        a = {}
+        for key, shape in _KALMAN_KEYS.items():
+            try:
+                a[key] = np.array([float(t) for t in str(header[key]).split()]).reshape(shape)
+            except ValueError:
+                raise ValueError(f"header key {key} must hold {math.prod(shape)} numbers, got "
+                                 f"{str(header[key])[:80]!r}") from None
+        filt = LQGController.from_sampled(a["kalman_phi"], a["kalman_gamma"], config.gains, config.dt, a["kalman_m"],
+                                          v_max=config.v_limit)
+        return cls(config, filt)
+
+
 def quantisation_steps(config: ControllerConfig) -> dict:
     """What one code step of the converters means inside the loop of ``config``.
 
@@ -438,6 +588,9 @@ class Trace:
     notes : str
     synthetic : bool
         True when the trace comes from a simulation, not from a rig.
+    filt : invpend.kalman.LQGController or None
+        The Kalman filter of a trace of the Kalman loop (:class:`KalmanDigitalController`);
+        None for the backward differences.
     """
 
     config: ControllerConfig
@@ -446,6 +599,7 @@ class Trace:
     dac_words: np.ndarray
     notes: str = ""
     synthetic: bool = False
+    filt: object = None
 
     @property
     def t(self) -> np.ndarray:
@@ -474,9 +628,16 @@ def replay(trace: Trace) -> np.ndarray:
     """Run the Python reference over the trace's A/D words; the D/A words it gives.
 
     Equal to ``trace.dac_words`` when the rig ran the exported code with the trace's
-    configuration (and no set-point change during the run).
+    configuration (and no set-point change during the run). A trace with a filter runs
+    :class:`KalmanDigitalController` on a copy of it.
     """
-    return DigitalController(trace.config).run(trace.x_words, trace.theta_words)
+    import copy
+
+    if trace.filt is None:
+        ctl = DigitalController(trace.config)
+    else:
+        ctl = KalmanDigitalController(trace.config, copy.deepcopy(trace.filt))
+    return ctl.run(trace.x_words, trace.theta_words)
 
 
 class ExportedController:
@@ -489,17 +650,26 @@ class ExportedController:
     leave the simulation's own ``adc``/``dac`` off and its ``velocity`` at the default (the
     controller differentiates itself). After a run, :meth:`trace` holds the words.
 
-    ``invpend.simulate(params, controller=ExportedController(config), t_end=..., x0=...)`` runs it.
+    ``invpend.simulate(params, controller=ExportedController(config), t_end=..., x0=...)`` runs it;
+    ``ExportedController(config, estimator="kalman")`` runs the exported Kalman loop
+    (:class:`KalmanDigitalController`).
 
     Parameters
     ----------
     config : ControllerConfig
+    estimator : {"differences", "kalman"}
+        As ``export_controller``'s: section 6's backward differences or the Kalman filter.
+    model : PendulumParams, optional
+        The Kalman filter's plant model (:func:`kalman_controller`); only with "kalman".
     """
 
-    def __init__(self, config: ControllerConfig):
+    def __init__(self, config: ControllerConfig, estimator: str = "differences", model=None):
         if not isinstance(config, ControllerConfig):
             raise ValueError(f"config must be a ControllerConfig, got {config!r}")
-        self.controller = DigitalController(config)
+        if check_estimator(estimator, config, model) == "kalman":
+            self.controller = KalmanDigitalController(config, kalman_controller(config, model))
+        else:
+            self.controller = DigitalController(config)
         self.config = config
         self._words = []
 
@@ -531,12 +701,17 @@ class ExportedController:
     def trace(self, notes: str = "") -> Trace:
         """The words of the last run as a :class:`Trace` (``synthetic=True``)."""
         w = self.words()
-        return Trace(self.config, w[:, 0], w[:, 1], w[:, 2], notes, synthetic=True)
+        return Trace(self.config, w[:, 0], w[:, 1], w[:, 2], notes, synthetic=True,
+                     filt=getattr(self.controller, "filter", None))
 
 
 
 def replay_log(log):
     """Replay a balancing or position log's A/D codes through the Python reference of the exported code.
+
+    The reference is :class:`DigitalController` for a log of the exported controller, and
+    :class:`KalmanDigitalController` (its filter from the header's ``kalman_phi``, ``kalman_gamma``
+    and ``kalman_m``) for one of the exported Kalman loop (``estimator: kalman``).
 
     Returns
     -------
@@ -546,14 +721,23 @@ def replay_log(log):
         None when the log was not written by the exported controller (another controller's log:
         nothing to replay) or has no code columns. The last row is left out when the run ended
         by the watchdog or a limit switch (their latch comes from outside the A/D codes).
+
+    Raises
+    ------
+    ValueError
+        If the header of a log of the exported controller lacks what the replay needs (the
+        message names the keys).
     """
     h = log.header
-    if not str(h.get("controller", "")).startswith("invpend exported controller"):
+    name = str(h.get("controller", ""))
+    kalman = name.startswith("invpend exported Kalman filter controller") or h.get("estimator") == "kalman"
+    if not (kalman or name.startswith("invpend exported controller")):
         return None
     if not {"x_code", "theta_code", "v_code"} <= set(log.codes):
         return None
     n = log.t.size - (1 if h.get("end") in ("watchdog", "limit_switch") else 0)
-    words = DigitalController(ControllerConfig.from_log_header(h)).run(log.codes["x_code"][:n], log.codes["theta_code"][:n])
+    ctl = KalmanDigitalController.from_log_header(h) if kalman else DigitalController(ControllerConfig.from_log_header(h))
+    words = ctl.run(log.codes["x_code"][:n], log.codes["theta_code"][:n])
     return bool(np.array_equal(words, log.codes["v_code"][:n]))
 
 
@@ -573,7 +757,7 @@ def balancing_summary(log, late: float = 2.0) -> dict:
         ``duration`` [s]; ``fell`` (|θ| beyond the header's ``theta_stop_rad``, default 0.35 rad,
         or a run the controller ended by its guard); ``end`` (the header's, or "unknown");
         ``rms_theta``, ``rms_v`` over the last ``late`` seconds [rad, V]; ``max_abs_x`` [m];
-        ``peak_v`` [V]; ``replay`` (:func:`replay_log`).
+        ``peak_v`` [V]; ``replay`` (:func:`replay_log`: True, False, or None for another controller's log).
 
     Raises
     ------

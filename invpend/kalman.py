@@ -407,6 +407,13 @@ double invpend_kalman_step(double y0, double y1)
     return v;
 }
 
+/* The filter's numbers, for the log header of the real-time loop (a replay rebuilds the filter from
+ * them): which 0: PHI (16, row by row), 1: GAM (4), otherwise M (8, row by row). */
+const double *invpend_kalman_numbers(int which)
+{
+    return which == 0 ? PHI : which == 1 ? GAM : M;
+}
+
 #ifdef INVPEND_KALMAN_STDIO_MAIN
 int main(void)
 {

@@ -328,31 +328,13 @@ def test_source_text_cannot_break_the_c(tmp_path):
     assert subprocess.run([CC, "-std=c89", str(raw), "-o", str(tmp_path / "raw")], capture_output=True).returncode != 0
 
 
-class _KalmanReference:
-    """The exported Kalman loop in Python: the converters and guard of DigitalController, then the
-    LQGController's step on (x - x_ref, theta), the saturation and the D/A word (as invpend_step)."""
-
-    def __init__(self, config, filt):
-        self.c, self.filt, self.stopped = config, filt, False
-        filt.reset()
-
-    def step(self, x_word, theta_word):
-        c = self.c
-        x = c.x_channel.gain * (adc_volts(c.adc, x_word) - c.x_channel.zero_volts)
-        th = c.theta_channel.gain * (adc_volts(c.adc, theta_word) - c.theta_channel.zero_volts)
-        if self.stopped or abs(x) > c.x_stop or abs(th) > c.theta_stop:
-            self.stopped, v = True, 0.0
-        else:
-            v = min(max(self.filt.step((x - c.x_ref, th)), -c.v_limit), c.v_limit)
-        return dac_word(c.dac, v)
-
-
 @needs_cc
 def test_kalman_export_matches_the_python_filter_word_for_word(tmp_path):
     """``export-controller --estimator kalman``: the C (controller and filter, compiled together)
-    gives the D/A words of the Python LQGController in the loop, over a closed-loop run that
-    saturates, a tap, and the guard's trip at the end."""
-    from invpend.export import KALMAN_NAME, kalman_controller
+    gives the D/A words of the package's KalmanDigitalController in the loop, over a closed-loop run
+    that saturates, a tap, and the guard's trip at the end."""
+    from invpend.controller import KalmanDigitalController, kalman_controller
+    from invpend.export import KALMAN_NAME
 
     out = tmp_path / "out"
     res = subprocess.run([sys.executable, "-m", "invpend", "export-controller", str(out), "--estimator", "kalman"],
@@ -371,7 +353,7 @@ def test_kalman_export_matches_the_python_filter_word_for_word(tmp_path):
            str(out / KALMAN_NAME), "-o", str(exe), "-lm"]
     comp = subprocess.run(cmd, capture_output=True, text=True)
     assert comp.returncode == 0 and "warning" not in comp.stderr, comp.stderr
-    ref = _KalmanReference(cfg, kalman_controller(cfg, paper.table1()))
+    ref = KalmanDigitalController(cfg, kalman_controller(cfg, paper.table1()))
     xw, tw, py = _closed_loop_words(cfg, 2000, x0=[0.05, 0.15, 0.0, 0.0], kick_at=1000, ctl=ref)
     top = 2**cfg.adc.bits - 1  # then θ far past the guard for 20 samples
     xw, tw = np.append(xw, [xw[-1]] * 20), np.append(tw, [top] * 20)
@@ -380,8 +362,12 @@ def test_kalman_export_matches_the_python_filter_word_for_word(tmp_path):
     assert np.array_equal(c_words, py)
     volts = np.array([cfg.dac.to_volts(w) for w in py])
     assert np.max(np.abs(volts)) > 0.99 * cfg.v_limit and np.all(volts[-20:] == 0.0)  # it saturates; the guard trips
+    assert ref.stopped
     # the flip side: the differences' controller gives other words on the same A/D words
     assert not np.array_equal(DigitalController(cfg).run(xw, tw), py)
+    # and a fresh reference over the same words gives the same words again (reset restarts the filter)
+    ref.reset()
+    assert not ref.stopped and np.array_equal(ref.run(xw, tw), py)
 
 
 def test_kalman_export_refuses_what_it_cannot_do(tmp_path):
@@ -406,7 +392,7 @@ def test_exported_filter_has_the_noise_of_the_exported_converters():
     """With the course's converters and calibration the exported filter is notebook 16's default
     (R = q²/12 of invpend.simulation.default_adc); a coarser angle channel changes its gain."""
     from invpend import kalman as kf
-    from invpend.export import kalman_controller
+    from invpend.controller import kalman_controller
     from invpend.table2 import design_plant
 
     cfg = ControllerConfig.from_table2(2)
@@ -415,3 +401,86 @@ def test_exported_filter_has_the_noise_of_the_exported_converters():
     assert np.allclose(kalman_controller(cfg).M, M_default, rtol=1e-9, atol=0)
     coarse = dataclasses.replace(cfg, theta_channel=LinearCalibration(4 * cfg.theta_channel.gain, 0.0, "theta", "rad"))
     assert not np.allclose(kalman_controller(coarse).M, M_default, rtol=1e-3, atol=0)
+
+
+def _kalman_log(header, xw, tw, words, end="stop"):
+    from invpend import rig
+
+    columns = {"t": np.arange(len(words)) * header["sampling_period_s"], "x_code": np.asarray(xw, dtype=float),
+               "theta_code": np.asarray(tw, dtype=float), "v_code": np.asarray(words, dtype=float)}
+    return rig.log_from_columns({**header, "date": "synthetic", "synthetic": True, "end": end}, columns)
+
+
+def test_kalman_loop_runs_in_the_simulation_and_its_log_replays():
+    """The exported Kalman loop as a controller object of invpend.simulate balances the Table 1
+    plant; its trace replays, and a log with its header replays code for code: True, False with one
+    D/A code changed, and a clear refusal when the header lacks the filter's numbers."""
+    from invpend.controller import ExportedController, KalmanDigitalController, replay, replay_log
+
+    cfg = ControllerConfig(gains=_placed_gains(2), dt=0.00366)
+    law = ExportedController(cfg, estimator="kalman", model=paper.table1())
+    res = invpend.simulate(paper.table1(), t_end=3.0, x0=(0.0, 0.03, 0.0, 0.0), controller=law, v_max=10.0)
+    tr = law.trace()
+    assert not res.fell and abs(res.theta[-1]) < 0.01 and np.allclose(res.v, tr.v)
+    assert np.array_equal(replay(tr), tr.dac_words)
+    assert not np.array_equal(DigitalController(cfg).run(tr.x_words, tr.theta_words), tr.dac_words)
+    header = law.controller.log_header()
+    assert header["estimator"] == "kalman" and header["controller"].startswith("invpend exported Kalman filter controller")
+    log = _kalman_log(header, tr.x_words, tr.theta_words, tr.dac_words)
+    assert replay_log(log) is True
+    changed = tr.dac_words.copy()
+    changed[700] += 1
+    assert replay_log(_kalman_log(header, tr.x_words, tr.theta_words, changed)) is False
+    # the filter in the header is the one that ran: the default model's filter gives other codes
+    other = KalmanDigitalController(cfg).log_header()
+    assert replay_log(_kalman_log(other, tr.x_words, tr.theta_words, tr.dac_words)) is False
+    assert replay_log(_kalman_log({**header, "controller": "another program", "estimator": "differences"},
+                                  tr.x_words, tr.theta_words, tr.dac_words)) is None
+    bare = {k: v for k, v in header.items() if k != "kalman_m"}
+    with pytest.raises(ValueError, match="lacks kalman_m"):
+        replay_log(_kalman_log(bare, tr.x_words, tr.theta_words, tr.dac_words))
+    with pytest.raises(ValueError, match="kalman_gamma must hold 4 numbers"):
+        replay_log(_kalman_log({**header, "kalman_gamma": "1 2 3"}, tr.x_words, tr.theta_words, tr.dac_words))
+    with pytest.raises(ValueError, match="balancing without a gain boost"):
+        ExportedController(dataclasses.replace(cfg, boost=2.0), estimator="kalman")
+    with pytest.raises(ValueError, match="needs estimator='kalman'"):
+        ExportedController(cfg, model=paper.table1())
+
+
+@needs_cc
+def test_kalman_rig_loop_log_replays_code_for_code(tmp_path):
+    """The C real-time loop of the Kalman export sends a header that the recorder reads and from
+    which replay_log rebuilds the filter: the received log replays True; one D/A code changed, False."""
+    from invpend.controller import KalmanDigitalController, kalman_controller, replay_log
+    from invpend.export import KALMAN_NAME
+    from invpend.rig.record import LineParser
+
+    cfg = ControllerConfig(gains=_placed_gains(2), dt=0.00366, x_ref=0.01, source="case 2 placed for Table 1")
+    out = tmp_path / "rig"
+    export_controller(out, gains=cfg.gains, x_ref=cfg.x_ref, source=cfg.source, estimator="kalman", model=paper.table1())
+    (out / "stub.c").write_text(f'#include "{HEADER_NAME}"\n' + _STUB)
+    exe = tmp_path / "rigloop"
+    cmd = [CC, "-std=c89", "-Wall", "-O2", "-ffp-contract=off", "-DINVPEND_RIG_LOOP", str(out / SOURCE_NAME),
+           str(out / KALMAN_NAME), str(out / "stub.c"), "-o", str(exe), "-lm"]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    assert res.returncode == 0 and "warning" not in res.stderr, res.stderr
+    ref = KalmanDigitalController(cfg, kalman_controller(cfg, paper.table1()))
+    xw, tw, _ = _closed_loop_words(cfg, 600, x0=[0.02, 0.06, 0.0, 0.0], seed=11, ctl=ref)
+    text = "".join(f"{a} {b} 1 0\n" for a, b in zip(xw, tw))
+    lines = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True).stdout.splitlines()
+    parser = LineParser("balancing", source="stub")
+    for line in lines:
+        if not (line.startswith("W ") or line == "K"):
+            parser.feed(line)
+    header, columns = parser.log(incomplete=False)
+    want = ref.log_header()
+    for key in ("kalman_phi", "kalman_gamma", "kalman_m"):  # %.17g in C, repr in Python: the same numbers
+        assert [float(t) for t in header[key].split()] == [float(t) for t in want.pop(key).split()], key
+    want.pop("synthetic")
+    assert {k: header[k] for k in want} == want
+    from invpend import rig
+
+    log = rig.log_from_columns({**header, "date": "synthetic", "synthetic": True}, columns)
+    assert log.t.size == 600 and replay_log(log) is True
+    changed = dict(columns, v_code=np.where(np.arange(600) == 300, columns["v_code"] + 1, columns["v_code"]))
+    assert replay_log(rig.log_from_columns({**header, "date": "synthetic", "synthetic": True}, changed)) is False

@@ -111,6 +111,10 @@ HEADER_KEYS: dict[str, tuple[type, str]] = {
     "theta_guard": (bool, "whether the theta guard was armed (false in the position mode: pendulum removed)"),
     "boost": (float, "gain factor near the equilibrium (1 = off)"),
     "boost_theta_width_rad": (float, "width of the gain boost [rad]"),
+    "estimator": (str, "how the controller estimates the velocities: differences (section 6) or kalman"),
+    "kalman_phi": (str, "estimator kalman: the filter's sampled plant matrix Phi, 16 numbers row by row"),
+    "kalman_gamma": (str, "estimator kalman: the filter's input vector Gamma, 4 numbers"),
+    "kalman_m": (str, "estimator kalman: the filter's gain M (4 x 2), 8 numbers row by row"),
     # the recording itself
     "end": (str, "how the controller's run ended, as it reported: stop (operator), guard, watchdog, limit_switch"),
     "incomplete": (bool, "true when the recording was cut short (line dropped, interrupted): the rows received"),
