@@ -47,7 +47,6 @@ import math
 
 import control as ct
 import numpy as np
-from scipy.optimize import brentq
 
 from ._checks import positive as _positive, real_vector as _real_vector
 from .model import linear_model
@@ -190,24 +189,14 @@ def _measure(A, B, K, dt, velocity, delay):
     return lambda k: spectral_radius(A, B, k * K, dt, velocity=velocity, delay=delay) - 1.0
 
 
-def _edge(f, k_in, direction, k_far):
-    """The first k from k_in towards k_far (geometric steps of 2 %) with f(k) >= 0, refined by brentq."""
-    n = int(math.ceil(abs(math.log(k_far / k_in)) / math.log(1.02)))
-    prev = k_in
-    for k in k_in * 1.02 ** (direction * np.arange(1, n + 1)):
-        if f(k) >= 0:
-            return float(brentq(f, min(prev, k), max(prev, k), xtol=1e-14, rtol=1e-12))
-        prev = k
-    return 0.0 if direction < 0 else math.inf
-
-
 def stable_gain_interval(A, B, K, dt=None, velocity="difference", delay=1, k_min=1e-3, k_max=1e3):
     """The gain scales k for which v = k K x keeps the loop stable: the interval around k = 1.
 
     Computed from the closed-loop eigenvalues, not from a frequency response: continuous loop
     (``dt=None``): max Re eig(A + k B K) < 0 (eq. (40)); digital loop: spectral radius of
-    :func:`invpend.simulation.discrete_closed_loop` below 1. From k = 1 the scan walks up and
-    down in steps of 2 % to the first unstable k and refines the crossing by ``brentq``.
+    :func:`invpend.simulation.discrete_closed_loop` below 1. The scan is
+    :func:`invpend.design.gain_scale_interval`'s, on a logarithmic grid from ``k_min`` to ``k_max``
+    with steps of about 2 %, the ends of the stable run around k = 1 refined by Brent's method.
 
     Parameters
     ----------
@@ -228,18 +217,23 @@ def stable_gain_interval(A, B, K, dt=None, velocity="difference", delay=1, k_min
     ValueError
         For bad input, or if the loop is not stable at k = 1.
     """
+    from .design import gain_scale_interval
+
     A, B = _plant(A, B)
     K = _real_vector("K", K, 4)
+    loop = {}
     if dt is not None:
-        dt = _positive("dt", dt)
-        velocity = _velocity(velocity)
+        loop = dict(velocity=_velocity(velocity), delay=delay)
     k_min, k_max = _positive("k_min", k_min), _positive("k_max", k_max)
     if not k_min < 1 < k_max:
         raise ValueError(f"need k_min < 1 < k_max, got k_min={k_min!r}, k_max={k_max!r}")
-    f = _measure(A, B, K, dt, velocity, delay)
-    if f(1.0) >= 0:
-        raise ValueError("the loop is not stable with the gains K (k = 1): it has no stable gain interval around 1")
-    return _edge(f, 1.0, -1, k_min), _edge(f, 1.0, +1, k_max)
+    n_grid = max(10, int(math.ceil(math.log(k_max / k_min) / math.log(1.02))) + 1)
+    try:
+        return gain_scale_interval(A, B, K, dt, s_min=k_min, s_max=k_max, n_grid=n_grid, **loop)
+    except ValueError as exc:
+        if "stabilise the loop at s = 1" not in str(exc):
+            raise
+        raise ValueError("the loop is not stable with the gains K (k = 1): it has no stable gain interval around 1") from None
 
 
 # ----------------------------------------------------------------------------- margins

@@ -65,6 +65,28 @@ def test_gain_margins_equal_the_eigenvalue_interval(name, A, B, K):
 
 
 @pytest.mark.parametrize("name,A,B,K", LOOPS, ids=IDS)
+def test_stable_gain_interval_is_the_design_scan_and_flips_at_its_ends(name, A, B, K):
+    """robustness.stable_gain_interval is design.gain_scale_interval's scan (its own 2 % grid against
+    design's default grid: the same ends), and the eigenvalues change side just inside/outside them."""
+    from invpend.design import gain_scale_interval
+
+    for dt, loop, k_max in ((None, {}, 10.0), (DT, dict(velocity="difference", delay=1), 10.0)):
+        lo, hi = rb.stable_gain_interval(A, B, K, dt, k_max=k_max, **loop)
+        assert (lo, hi) == pytest.approx(gain_scale_interval(A, B, K, dt, s_max=k_max, **loop), rel=1e-8)
+
+        def stable(k):
+            if dt is None:
+                return np.linalg.eigvals(A + k * B @ K[None, :]).real.max() < 0
+            return spectral_radius(A, B, k * K, dt, **loop) < 1
+
+        assert 0 < lo < 1 and stable(lo * 1.0001) and not stable(lo * 0.9999)
+        if math.isfinite(hi):
+            assert stable(hi * 0.9999) and not stable(hi * 1.0001)
+        else:
+            assert stable(0.999 * k_max)
+
+
+@pytest.mark.parametrize("name,A,B,K", LOOPS, ids=IDS)
 def test_delay_margin_against_pade(name, A, B, K):
     m = rb.loop_margins(A, B, K)
     L = rb.loop_transfer(A, B, K)
