@@ -171,6 +171,14 @@ def _controllability_margin(A, b):
     return min(sub)
 
 
+def _require_controllable(A, b) -> None:
+    """ValueError unless (A, b) is controllable: :func:`_controllability_margin` at least 1e-10."""
+    margin = _controllability_margin(A, b)
+    if margin < 1e-10:
+        raise ValueError(f"(A, B) must be controllable; its controller-Hessenberg form has a relative "
+                         f"subdiagonal of {margin:.2g} (numerically zero), so some mode cannot be moved")
+
+
 def _pole_factors(poles):
     """phi(s) = prod (s - p_i) as real factors: (p, 1) for a real pole, (p, 2) for the pair p, conj(p)."""
     n = len(poles)
@@ -294,10 +302,7 @@ def place_gains(A, B, poles) -> np.ndarray:
     n = A.shape[0]
     B = _single_column("B", B, n)
     p = _conjugate_closed(poles, n)
-    margin = _controllability_margin(A, B)
-    if margin < 1e-10:
-        raise ValueError(f"(A, B) must be controllable; its controller-Hessenberg form has a relative "
-                         f"subdiagonal of {margin:.2g} (numerically zero), so some mode cannot be moved")
+    _require_controllable(A, B)
     K = _ackermann_hessenberg(A, B, p)
     if not np.all(np.isfinite(K)):
         raise ValueError(f"poles too far from the plant's scale: the gains overflow a float "

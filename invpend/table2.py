@@ -26,7 +26,7 @@ import dataclasses
 import numpy as np
 from scipy.optimize import least_squares
 
-from .design import _ackermann_hessenberg, _conjugate_closed, _controllability_margin, place_gains
+from .design import _ackermann_hessenberg, _conjugate_closed, _require_controllable, place_gains
 from .model import linear_model
 from .params import PendulumParams
 
@@ -162,12 +162,12 @@ _BIG = 10.0
 
 
 def _safe_errors(build, x, cases, residual="relative"):
-    """Gain errors for the optimiser: Ackermann in Hessenberg form only (fast, and accurate for
-    the distinct, well-separated poles of Table 2). Relative, or in units of the printed 0.01."""
+    """Gain errors for the optimiser: place_gains' controllability check, then Ackermann in Hessenberg
+    form only (fast, and accurate for the distinct, well-separated poles of Table 2; place_gains'
+    error bound would more than double the cost). Relative, or in units of the printed 0.01."""
     try:
         A, B = build(x)
-        if _controllability_margin(A, B) < 1e-10:
-            raise ValueError("uncontrollable")
+        _require_controllable(A, B)
         return np.concatenate([(_ackermann_hessenberg(A, B, _conjugate_closed(c.poles, 4)) - c.gains)
                                / (c.gains if residual == "relative" else 0.01) for c in cases])
     except (ValueError, np.linalg.LinAlgError):

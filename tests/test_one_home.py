@@ -87,3 +87,24 @@ def test_every_gain_check_is_the_one_validator(bad):
         call(K)
         call(np.reshape(K, (1, 4)))
         call(np.reshape(K, (4, 1)))
+
+
+def test_table2_fit_uses_place_gains_controllability_check():
+    """The fit's error function refuses what place_gains refuses (one check): a controllable plant
+    gives the gain errors, an uncontrollable one (B with no effect on the pendulum) the constant."""
+    import numpy as np
+
+    from invpend import design, linear_model, paper, table2
+
+    A, B = linear_model(paper.table1())
+    cases = paper.table2()
+    ok = table2._safe_errors(lambda x: (A, B), None, cases)
+    assert np.allclose(ok, table2.table2_gain_errors(A, B, cases).ravel(), rtol=1e-9, atol=1e-12)
+    A_cut = A.copy()
+    A_cut[3, :] = [0.0, -1.0, 0.0, 0.0]  # the pendulum decoupled from the cart: uncontrollable
+    A_cut[1, :] = [0.0, 0.0, 0.0, 1.0]
+    B_cut = B.copy()
+    B_cut[3] = 0.0
+    with pytest.raises(ValueError, match="must be controllable"):
+        design.place_gains(A_cut, B_cut, cases[0].poles)
+    assert np.all(table2._safe_errors(lambda x: (A_cut, B_cut), None, cases) == table2._BIG)
