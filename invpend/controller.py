@@ -39,8 +39,9 @@ k Δt >= step_time_s) is the position loop of Fig. 4, v = K1 (r - x), used to id
 removed the angle potentiometer reads the hanging position, far past theta_stop, and the guard
 holds 0 V.
 
-:class:`ExportedController` is this controller as a controller object of the simulation
-(``dt``, ``reset()``, ``step(y) -> v``).
+:class:`ExportedController` is this controller (or, with ``estimator="kalman"``,
+:class:`KalmanDigitalController`) as a controller object of the simulation (``dt``,
+``reset()``, ``step(y) -> v``).
 """
 
 from __future__ import annotations

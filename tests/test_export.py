@@ -341,7 +341,7 @@ def test_kalman_export_matches_the_python_filter_word_for_word(tmp_path):
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     header = (out / HEADER_NAME).read_text()
-    assert "#define INVPEND_KALMAN 1" in header and "invpend.kalman.LQGController" in header
+    assert "#define INVPEND_KALMAN 1" in header and "invpend.controller.KalmanDigitalController" in header
     assert "backward differences, a" not in header and (out / KALMAN_NAME).is_file()
     # the same export from Python, on the Table 1 plant with gains placed for it (stable in the loop)
     cfg = ControllerConfig(gains=_placed_gains(2), dt=0.00366, x_ref=0.01, source="case 2 placed for Table 1")
