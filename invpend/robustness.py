@@ -23,7 +23,8 @@ that interval: :func:`loop_margins` takes python-control's crossover gains neare
 checks on the closed-loop eigenvalues (continuous: max Re eig(A + k B K) < 0; sampled: spectral
 radius of :func:`invpend.simulation.discrete_closed_loop` < 1) that the loop is stable just
 inside and unstable just outside them (it raises if not); :func:`stable_gain_interval` finds
-the same interval from the eigenvalues alone, by a scan (an independent computation). The
+the same interval from the eigenvalues alone, by :func:`invpend.design.gain_scale_interval`'s
+scan (independent of the frequency response). The
 delay margin, which python-control does not compute, is min over gain crossovers ω_c of
 (π + arg L(jω_c) mod 2π) / ω_c.
 
