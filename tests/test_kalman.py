@@ -183,3 +183,20 @@ def test_c_source_matches_the_controller_object(tmp_path):
 def test_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_from_sampled_is_the_same_filter_and_refuses_misshaped_matrices():
+    """LQGController.from_sampled(Φ, Γ, ...) steps exactly as the controller built from (A, B);
+    another Φ steps otherwise; a misshaped Φ or Γ is refused by name."""
+    A, B = invpend.linear_model(paper.table1())
+    K = paper.table2()[1].gains
+    ref = kf.LQGController(A, B, K, DT, v_max=10.0)
+    same = kf.LQGController.from_sampled(ref.Phi, ref.Gam, K, DT, ref.M, v_max=10.0)
+    other = kf.LQGController.from_sampled(ref.Phi * 1.001, ref.Gam, K, DT, ref.M, v_max=10.0)
+    ys = np.column_stack([0.01 * np.sin(np.arange(200) * 0.05), 0.02 * np.cos(np.arange(200) * 0.07)])
+    v_ref, v_same, v_other = ([c.step(y) for y in ys] for c in (ref, same, other))
+    assert v_same == v_ref and v_other != v_ref
+    with pytest.raises(ValueError, match="Phi must be a finite"):
+        kf.LQGController.from_sampled(ref.Phi[:3], ref.Gam, K, DT, ref.M)
+    with pytest.raises(ValueError, match="M must be a finite"):
+        kf.LQGController.from_sampled(ref.Phi, ref.Gam, K, DT, ref.M[:3])
