@@ -355,3 +355,14 @@ def test_readme_status_counts_match(outcomes):
     text = (REPO / "README.md").read_text(encoding="utf-8")
     ordered = [outcomes[c.id] for c in rep.claims()]
     assert rep.markdown_summary(ordered) in text
+
+
+def test_a_matrix_in_the_evidence_is_its_nonzero_entries_factored():
+    import sympy as sp
+
+    x = sp.Symbol("x")
+    assert rep.core.sym(sp.Matrix([[0, x**2 - 1]])) == "1 nonzero of 1 x 2 entries, `(1,2): (x - 1)*(x + 1)`"
+    assert rep.core.sym(sp.zeros(2, 2)) == "`0` (all 2 x 2 entries)"  # the flip: nothing left to list
+    assert rep.core.sym(x**2 - 1) == "`x**2 - 1`"  # a scalar as it is
+    evidence = rep.evaluate("eq23").result.evidence[0]
+    assert "Matrix(" not in evidence and "6 nonzero of 4 x 4 entries" in evidence and "(M - 1)" in evidence

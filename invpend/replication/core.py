@@ -276,7 +276,14 @@ def vec(xs, digits=4) -> str:
 
 
 def sym(expr) -> str:
-    """A SymPy expression as inline Markdown code."""
+    """A SymPy expression as inline Markdown code; a matrix as its nonzero entries, each factored
+    (a 4 x 4 difference of rational functions printed whole is unreadable)."""
     import sympy as sp
 
+    if isinstance(expr, sp.MatrixBase):
+        entries = [(i, j, sp.factor(expr[i, j])) for i in range(expr.rows) for j in range(expr.cols)]
+        nonzero = [f"({i + 1},{j + 1}): {sp.sstr(e)}" for i, j, e in entries if e != 0]
+        if not nonzero:
+            return f"`0` (all {expr.rows} x {expr.cols} entries)"
+        return f"{len(nonzero)} nonzero of {expr.rows} x {expr.cols} entries, `" + "; ".join(nonzero) + "`"
     return "`" + sp.sstr(expr) + "`"
