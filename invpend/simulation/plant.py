@@ -60,9 +60,15 @@ def _stick_slip_friction(fr: Friction, c: MassMatrixForm, ops: Ops, stuck: list)
     Fc, Tc, Fs, Ts = fr.cart_coulomb, fr.pivot_coulomb, fr.cart_static, fr.pivot_static
     vx, vth = fr.stick_velocity
 
+    any_ = (lambda a: a) if ops.scalar else np.any
+
     def friction(xd, thd, r1, r2, a12):
         band_x, band_p = fabs(xd) < vx, fabs(thd) < vth
         Fk, Tk = Fc * sign(xd), Tc * sign(thd)
+        if not (any_(band_x) or any_(band_p)):
+            # both DOFs slide: the iteration below would keep the kinetic levels unchanged
+            stuck[:] = [band_x, band_p]
+            return Fk, Tk
         cs = ps = False
         for _ in range(2):
             Freq = where(band_p, r1, r1 - a12 * (r2 - Tk) / c.a22)
