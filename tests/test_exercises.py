@@ -28,7 +28,7 @@ REPO = Path(__file__).resolve().parent.parent
 NOTEBOOKS = REPO / "notebooks"
 CAT = catalogue()
 COMPUTABLE = [e for e in CAT if e.computable]
-NUMBERS = [e for e in COMPUTABLE if e.kind in ("numeric", "array") and expected(e.id) is not None]
+NUMBERS = [e for e in COMPUTABLE if e.kind in ("numeric", "array")]  # keys are computed in the tests, not here
 SYMBOLIC = [e for e in CAT if e.kind == "symbolic"]
 CHOICE = [e for e in CAT if e.kind == "choice"]
 
@@ -105,7 +105,9 @@ def test_the_key_passes_and_placeholder_is_not_answered(ex):
 
 @pytest.mark.parametrize("ex", NUMBERS, ids=[e.id for e in NUMBERS])
 def test_numbers_accept_fair_forms_and_name_slips(ex):
-    key = np.asarray(expected(ex.id), dtype=complex if np.iscomplexobj(expected(ex.id)) else float)
+    value = expected(ex.id)
+    assert value is not None, f"{ex.id}: a {ex.kind} exercise without a computed key"
+    key = np.asarray(value, dtype=complex if np.iscomplexobj(value) else float)
     # fair forms: a list, numpy scalars, a row or column vector, ints when the key is integral
     assert check(ex.id, key.tolist()).ok
     if key.ndim == 0:
