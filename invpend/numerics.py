@@ -10,6 +10,8 @@ run_around the ends of the run of True values of a grid scan that contains a giv
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ._checks import positive as _positive
@@ -24,13 +26,36 @@ def rk4_step(f, y: tuple, h, *args) -> tuple:
     ``f`` returns a sequence of their derivatives; the step returns a tuple. With k1 = f(y), k2 = f(y + h/2 k1), k3 = f(y + h/2 k2),
     k4 = f(y + h k3), the step is y + h/6 (k1 + 2 (k2 + k3) + k4); its local error is O(h⁵).
     """
-    h2 = 0.5 * h
-    k1 = f(y, *args)
-    k2 = f([a + h2 * b for a, b in zip(y, k1)], *args)
-    k3 = f([a + h2 * b for a, b in zip(y, k2)], *args)
-    k4 = f([a + h * b for a, b in zip(y, k3)], *args)
-    h6 = h / 6.0
-    return tuple([a + h6 * (b1 + 2.0 * (b2 + b3) + b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4)])
+    return _rk4_unrolled(len(y))(f, y, h, args)
+
+
+@functools.lru_cache(maxsize=None)
+def _rk4_unrolled(n: int):
+    """:func:`rk4_step`'s formula written out for ``n`` components.
+
+    On Python floats a loop over the components (a list comprehension per stage) costs about
+    twice the whole step written out, so the step is generated once per length, term by term in
+    the order of the formula above (the same floating-point operations as the loop).
+    """
+    def stage(k, c):  # the tuple y + c k
+        return "(" + "".join(f"y{i} + {c} * {k}{i}, " for i in range(n)) + ")"
+
+    def names(k):
+        return "".join(f"{k}{i}, " for i in range(n))
+
+    source = (
+        "def step(f, y, h, args):\n"
+        "    h2 = 0.5 * h\n"
+        f"    {names('y')}= y\n"
+        f"    {names('a')}= f(y, *args)\n"
+        f"    {names('b')}= f({stage('a', 'h2')}, *args)\n"
+        f"    {names('c')}= f({stage('b', 'h2')}, *args)\n"
+        f"    {names('d')}= f({stage('c', 'h')}, *args)\n"
+        "    h6 = h / 6.0\n"
+        "    return (" + "".join(f"y{i} + h6 * (a{i} + 2.0 * (b{i} + c{i}) + d{i}), " for i in range(n)) + ")\n")
+    namespace = {}
+    exec(compile(source, f"<rk4_step, {n} components>", "exec"), namespace)
+    return namespace["step"]
 
 
 def expm(M) -> np.ndarray:

@@ -1,5 +1,6 @@
 """Tests of the sampled-data loop (invpend.simulation) against independent computations."""
 
+import math
 import warnings
 
 import control
@@ -74,6 +75,36 @@ def test_small_dt_follows_continuous_closed_loop(plant, K2):
     # a ZOH of period dt lags the continuous law by about dt/2; the fastest closed-loop pole is
     # |-4 ± 5j| = 6.4 rad/s, so the relative deviation is of order 6.4 * dt / 2 = 3e-4
     assert np.all(err < 2e-3), err
+
+
+def _rk4_as_a_loop(f, y, h, *args, weights=(1.0, 2.0, 2.0, 1.0)):
+    """The classical RK4 step written with loops over the components (the reference)."""
+    k1 = f(y, *args)
+    k2 = f([a + 0.5 * h * b for a, b in zip(y, k1)], *args)
+    k3 = f([a + 0.5 * h * b for a, b in zip(y, k2)], *args)
+    k4 = f([a + h * b for a, b in zip(y, k3)], *args)
+    w1, w2, w3, w4 = weights
+    return tuple(a + h / 6.0 * (w1 * b1 + w2 * b2 + w3 * b3 + w4 * b4) for a, b1, b2, b3, b4 in zip(y, k1, k2, k3, k4))
+
+
+@pytest.mark.parametrize("n", [1, 2, 4, 5])
+def test_rk4_step_is_the_classical_step_for_any_number_of_components(n):
+    from invpend.numerics import rk4_step
+
+    def f(y, u):  # a nonlinear chain: each component driven by the next, the last by u
+        return [math.sin(y[i + 1]) - 0.3 * y[i] for i in range(n - 1)] + [u - y[-1] ** 3]
+
+    y, h = tuple(0.1 * (i + 1) for i in range(n)), 0.05
+    step = rk4_step(f, y, h, 0.7)
+    assert isinstance(step, tuple) and len(step) == n
+    np.testing.assert_allclose(step, _rk4_as_a_loop(f, y, h, 0.7), rtol=1e-15, atol=1e-17)
+    # on arrays (a batch of three runs) the same step, run by run
+    batch = tuple(np.array([v, 2 * v, -v]) for v in y)
+    fa = lambda y, u: [np.sin(y[i + 1]) - 0.3 * y[i] for i in range(n - 1)] + [u - y[-1] ** 3]  # noqa: E731
+    for b, row in enumerate(np.stack(rk4_step(fa, batch, h, 0.7), axis=1)):
+        np.testing.assert_allclose(row, _rk4_as_a_loop(f, [a[b] for a in batch], h, 0.7), rtol=1e-14)
+    # a step with other weights (Euler-like, 1 1 1 1) is not it
+    assert not np.allclose(step, _rk4_as_a_loop(f, y, h, 0.7, weights=(1.0, 1.0, 1.0, 1.0)), rtol=1e-9, atol=0)
 
 
 def test_rk4_against_solve_ivp(plant, K2):
