@@ -14,6 +14,7 @@ from nbclient import NotebookClient
 
 from invpend import estimation, rig
 from invpend.controller import ControllerConfig
+from printed import printed
 
 ROOT = Path(__file__).resolve().parent.parent / "notebooks"
 READERS = ["04_estimation_stacking.ipynb", "05_estimation_pendulum.ipynb", "06_estimation_cart.ipynb",
@@ -107,8 +108,7 @@ def test_a_notebook_run_whole_on_the_folder_shows_the_bad_files(bad_folder, monk
     path = ROOT / name
     nb = nbformat.read(path, as_version=4)
     NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}).execute()
-    out = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs
-                    if o.output_type == "stream")
+    out = printed(nb)
     assert "sjis_swing.csv" in out and "not UTF-8" in out
     assert "truncated_step.csv" in out
     assert "bom_balancing.csv" in out  # the good file is used

@@ -18,6 +18,7 @@ from nbclient import NotebookClient
 
 from invpend import paper, rig
 from invpend import calibration as cal
+from printed import printed
 
 LAB = Path(__file__).resolve().parent.parent / "notebooks" / "lab"
 
@@ -26,7 +27,7 @@ def _run(name, rig_dir, monkeypatch) -> str:
     monkeypatch.setenv(rig.RIG_DIR_ENV, str(rig_dir))
     nb = nbformat.read(LAB / name, as_version=4)
     NotebookClient(nb, timeout=180, kernel_name="python3", resources={"metadata": {"path": str(LAB)}}).execute()
-    return "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "stream")
+    return printed(nb)
 
 
 def test_env_var_is_the_rig_modules():

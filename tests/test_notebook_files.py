@@ -67,3 +67,16 @@ def test_the_checks_see_a_stale_kernelspec_and_doubled_feedback():
     stale.cells.append(cell)
     assert doubled_feedback(stale) == [len(stale.cells) - 1]
     assert json.loads(nbformat.writes(stale))["metadata"]["kernelspec"]["display_name"] == "Python 3"
+
+
+def test_chunks_cut_inside_a_line_read_as_the_line():
+    from printed import printed
+
+    cell = nbformat.v4.new_code_cell("print(...)", outputs=[
+        nbformat.v4.new_output("stream", text="a.csv: recording a.csv"), nbformat.v4.new_output("stream", text="\n   ended by"),
+        nbformat.v4.new_output("execute_result", data={"text/plain": "42"}, execution_count=1)])
+    nb = nbformat.v4.new_notebook(cells=[cell])
+    assert printed(nb) == "a.csv: recording a.csv\n   ended by"
+    assert "42" in printed(nb, plain=True) and "42" not in printed(nb)
+    # joined with a newline per chunk (as before) the line is broken in two
+    assert "\n".join(o.get("text", "") for o in cell.outputs) != printed(nb)

@@ -27,6 +27,7 @@ from invpend.student import (
     notebook_paths,
     student_notebook,
 )
+from printed import printed
 
 REPO = Path(__file__).resolve().parent.parent
 NOTEBOOKS = REPO / "notebooks"
@@ -178,8 +179,7 @@ def test_no_expected_value_in_a_student_notebook(pairs, name):
     _original, student = pairs[name]
     code = "\n".join(c.source for c in student.cells if c.cell_type == "code")
     assert not re.search(r"\bexpected\s*\(|\bexpected_\w*\s*=|\bexpected\s*=", code), f"{name}: a kept cell computes a key"
-    outputs = "\n".join(o.get("text", "") + json.dumps(o.get("data", {}).get("text/plain", ""))
-                        for c in student.cells if c.cell_type == "code" for o in c.get("outputs", []))
+    outputs = printed(student, plain=True)
     for ex in catalogue():
         if ex.notebook != name or ex.kind not in ("numeric", "array") or ex.givens:
             continue
@@ -197,7 +197,7 @@ def test_the_flip_side_a_leaked_key_is_caught(pairs):
 
     nb = copy.deepcopy(student)
     nb.cells.append(nbformat.v4.new_code_cell("x", outputs=[nbformat.v4.new_output("stream", text=f"{expected('05.2'):.4g}\n")]))
-    outputs = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
+    outputs = printed(nb)
     assert any(s in outputs for s in _key_texts(expected("05.2")))
 
 
@@ -211,10 +211,9 @@ def test_a_student_notebook_runs_to_the_end(pairs, name):
     nb = nbformat.from_dict(json.loads(json.dumps(student)))
     NotebookClient(nb, timeout=120, kernel_name="python3",
                    resources={"metadata": {"path": str((NOTEBOOKS / name).parent)}}).execute()
-    printed = "\n".join(o.get("text", "") + str(o.get("data", {}).get("text/plain", ""))
-                        for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+    shown = printed(nb, plain=True)
     n_ex = sum(1 for e in catalogue() if e.notebook == name and e.computable)
-    assert printed.count("not answered yet") == n_ex
+    assert shown.count("not answered yet") == n_ex
 
 
 def _names(source: str) -> tuple[set, set]:
