@@ -74,6 +74,7 @@ install() {  # label, X.Y, install arguments...: a fresh venv at $work/label
     if ! { "$uv" venv -q -p "$py" "$venv" && VIRTUAL_ENV="$venv" "$uv" pip install -q --compile-bytecode "$@"; }; then
         failed+=("$label: install failed"); rm -rf "$venv"; return
     fi
+    "$venv/bin/python" -m compileall -q invpend  # the editable package itself (uv compiles site-packages only)
     echo "   installed in $((SECONDS - t0))s: $(VIRTUAL_ENV="$venv" "$uv" pip freeze 2>/dev/null |
         grep -iE '^(numpy|scipy|sympy|control|matplotlib|pytest|ipykernel|nbconvert)==' | tr '\n' ' ')"
 }
