@@ -13,6 +13,9 @@ against its target:
 - the whole course under 60 s;
 - the derivation under 2 s.
 
+The reference loop's time, printed at the start and the end, is the machine's speed then: compare
+figures from different runs only at similar reference times.
+
 The CPU column (pytest plus its kernel, from getrusage) is less sensitive to other load than the
 wall time. The machine is shared; run it when it is quiet, and read the numbers as upper bounds.
 """
@@ -20,6 +23,7 @@ wall time. The machine is shared; run it when it is quiet, and read the numbers 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import resource
@@ -90,6 +94,20 @@ def _verdict(value: float | None, target: float) -> str:
     return "met" if value < target else "NOT MET"
 
 
+def reference_loop_seconds() -> float:
+    """Seconds for a fixed pure-Python loop (10 million additions), best of three: the machine's
+    speed at the time, to compare figures taken at different times on a shared virtual machine
+    (its speed was seen to vary by a third within an hour)."""
+    best = math.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        s = 0
+        for i in range(10_000_000):
+            s += i
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("notebooks", nargs="*", help="notebooks to time (default: all present)")
@@ -106,7 +124,8 @@ def main(argv=None) -> int:
         return 1
 
     load = os.getloadavg()[0]
-    print(f"load average (1 min) at start: {load:.2f} on {os.cpu_count()} CPUs")
+    print(f"load average (1 min) at start: {load:.2f} on {os.cpu_count()} CPUs; "
+          f"reference loop {reference_loop_seconds():.2f} s (machine speed: smaller is faster)")
     inside, wall, cpu = time_derivation()
     print(f"derivation (import + eqs. (1)-(26) + comparison + Jacobian), cold: {inside:.2f} s "
           f"(subprocess wall {wall:.2f} s, CPU {cpu:.2f} s); target < {DERIVATION_TARGET_S:g} s: "
@@ -131,6 +150,7 @@ def main(argv=None) -> int:
             print(f"whole course ({len(notebooks)} notebooks in one pytest run, {how}): nbval {reported} s, "
                   f"wall {wall:.2f} s, CPU {cpu:.2f} s; target < {COURSE_TARGET_S:g} s: "
                   f"{_verdict(wall, COURSE_TARGET_S)}  [{summary}]")
+    print(f"reference loop at the end {reference_loop_seconds():.2f} s")
     return 1 if failures else 0
 
 
