@@ -10,10 +10,10 @@ from pathlib import Path
 
 import nbformat
 import pytest
-from nbclient import NotebookClient
 
 from invpend import estimation, rig
 from invpend.controller import ControllerConfig
+from kernel_run import execute
 from printed import printed
 
 ROOT = Path(__file__).resolve().parent.parent / "notebooks"
@@ -107,7 +107,7 @@ def test_a_notebook_run_whole_on_the_folder_shows_the_bad_files(bad_folder, monk
     monkeypatch.setenv(rig.RIG_DIR_ENV, str(bad_folder))
     path = ROOT / name
     nb = nbformat.read(path, as_version=4)
-    NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}).execute()
+    execute(nb, path.parent, timeout=300)
     out = printed(nb)
     assert "sjis_swing.csv" in out and "not UTF-8" in out
     assert "truncated_step.csv" in out

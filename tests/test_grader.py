@@ -160,3 +160,37 @@ def test_cli_refuses_to_overwrite_and_reports_one_line(tmp_path):
     res = subprocess.run([sys.executable, "-m", "invpend", "grade", str(tmp_path), "--out", str(tmp_path / "n"), "--shard", "5/2"],
                          capture_output=True, text=True)
     assert res.returncode == 2 and "--shard" in res.stderr
+
+
+def test_a_kernel_that_dies_before_it_answers_is_started_again_once(monkeypatch):
+    """A kernel that cannot bind its ports (taken by another process between their choice and the
+    bind) exits before any cell runs: that is retried once, and a second failure is a row."""
+    import nbclient
+
+    from invpend.exercises import grader
+
+    original = nbclient.NotebookClient.setup_kernel
+    failures = {"left": 1}
+
+    def flaky(self, **kwargs):
+        if failures["left"] > 0:
+            failures["left"] -= 1
+            raise RuntimeError(grader.KERNEL_START_FAILED)
+        return original(self, **kwargs)
+
+    monkeypatch.setattr(nbclient.NotebookClient, "setup_kernel", flaky)
+    job = Job("ann", "00_course_map.ipynb", NOTEBOOKS / "00_course_map.ipynb")
+    rows = grader.grade_notebook(job, timeout=60)
+    computed = [r for r in rows if not r["feedback"].startswith("open exercise")]
+    assert failures["left"] == 0 and computed and all(r["points"] == r["max_points"] for r in computed), rows
+    # failing on both attempts: not graded, with the reason
+    failures["left"] = 2
+    rows = grader.grade_notebook(job, timeout=60)
+    computed = [r for r in rows if not r["feedback"].startswith("open exercise")]
+    assert computed and all(r["points"] == 0 and "could not be run: RuntimeError" in r["feedback"] for r in computed), rows
+    # any other error before the cells is not retried
+    failures["left"] = 0
+    monkeypatch.setattr(nbclient.NotebookClient, "setup_kernel",
+                        lambda self, **kw: (_ for _ in ()).throw(RuntimeError("no such kernel")))
+    rows = grader.grade_notebook(job, timeout=60)
+    assert all("could not be run" in r["feedback"] for r in rows if not r["feedback"].startswith("open exercise"))

@@ -14,10 +14,10 @@ from pathlib import Path
 import nbformat
 import numpy as np
 import pytest
-from nbclient import NotebookClient
 
 from invpend import paper, rig
 from invpend import calibration as cal
+from kernel_run import execute
 from printed import printed
 
 LAB = Path(__file__).resolve().parent.parent / "notebooks" / "lab"
@@ -26,7 +26,7 @@ LAB = Path(__file__).resolve().parent.parent / "notebooks" / "lab"
 def _run(name, rig_dir, monkeypatch) -> str:
     monkeypatch.setenv(rig.RIG_DIR_ENV, str(rig_dir))
     nb = nbformat.read(LAB / name, as_version=4)
-    NotebookClient(nb, timeout=180, kernel_name="python3", resources={"metadata": {"path": str(LAB)}}).execute()
+    execute(nb, LAB, timeout=180)
     return printed(nb)
 
 

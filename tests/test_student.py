@@ -15,7 +15,6 @@ from pathlib import Path
 import nbformat
 import numpy as np
 import pytest
-from nbclient import NotebookClient
 
 from invpend.exercises import catalogue, expected
 from invpend.student import (
@@ -27,6 +26,7 @@ from invpend.student import (
     notebook_paths,
     student_notebook,
 )
+from kernel_run import execute
 from printed import printed
 
 REPO = Path(__file__).resolve().parent.parent
@@ -209,8 +209,7 @@ def test_a_student_notebook_runs_to_the_end(pairs, name):
     """Without its solutions a notebook still runs to the end; each exercise says "not answered yet"."""
     _o, student = pairs[name]
     nb = nbformat.from_dict(json.loads(json.dumps(student)))
-    NotebookClient(nb, timeout=120, kernel_name="python3",
-                   resources={"metadata": {"path": str((NOTEBOOKS / name).parent)}}).execute()
+    execute(nb, (NOTEBOOKS / name).parent, timeout=120)
     shown = printed(nb, plain=True)
     n_ex = sum(1 for e in catalogue() if e.notebook == name and e.computable)
     assert shown.count("not answered yet") == n_ex

@@ -137,6 +137,10 @@ def _rows(job: Job, exercises, reason: str) -> list[dict]:
                  feedback=(f"open exercise: {_HAND}" if not e.computable else reason)) for e in exercises]
 
 
+#: jupyter_client's message when a kernel exits before it answers (a port taken under load, most often).
+KERNEL_START_FAILED = "Kernel died before replying to kernel_info"
+
+
 def grade_notebook(job: Job, timeout: float = 120.0, kernel_name: str = "python3") -> list[dict]:
     """Run one submission on a temporary copy and return its gradebook rows (never raises)."""
     import nbformat
@@ -155,17 +159,26 @@ def grade_notebook(job: Job, timeout: float = 120.0, kernel_name: str = "python3
     with tempfile.TemporaryDirectory(prefix="invpend-grade-") as tmp:
         copy = Path(tmp) / job.path.name
         shutil.copyfile(job.path, copy)  # the notebook's own folder for relative paths; never the original
-        client = NotebookClient(nb, timeout=timeout, kernel_name=kernel_name, allow_errors=True,
-                                resources={"metadata": {"path": tmp}})
         deadline = time.monotonic() + timeout
         try:
-            with client.setup_kernel():
-                for index, cell in enumerate(nb.cells):
-                    remaining = deadline - time.monotonic()
-                    if remaining <= 0:
-                        raise CellTimeoutError("time limit")
-                    client.timeout = max(1, int(remaining) + 1) if index < len(nb.cells) - 1 else max(30, int(remaining))
-                    client.execute_cell(cell, index)
+            for attempt in (1, 2):
+                client = NotebookClient(nb, timeout=timeout, kernel_name=kernel_name, allow_errors=True,
+                                        resources={"metadata": {"path": tmp}})
+                try:
+                    with client.setup_kernel():
+                        for index, cell in enumerate(nb.cells):
+                            remaining = deadline - time.monotonic()
+                            if remaining <= 0:
+                                raise CellTimeoutError("time limit")
+                            client.timeout = (max(1, int(remaining) + 1) if index < len(nb.cells) - 1
+                                              else max(30, int(remaining)))
+                            client.execute_cell(cell, index)
+                    break
+                except RuntimeError as exc:
+                    # before any cell ran: the kernel could not bind a port picked for it (another
+                    # process took it in between), which says nothing of the submission
+                    if attempt == 2 or KERNEL_START_FAILED not in str(exc):
+                        raise
         except CellTimeoutError:
             return _rows(job, exercises, f"notebook timed out (limit {timeout:g} s): not graded")
         except DeadKernelError:
