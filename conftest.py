@@ -10,3 +10,16 @@ import os
 
 os.environ.setdefault("PYTHONHASHSEED", "0")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
+def pytest_configure(config):
+    # nbval starts one kernel per notebook: the same second try as the grader's and the tests'
+    # own kernel starts (a port picked for the kernel can be taken before it binds it)
+    try:
+        import nbval.kernel
+    except ImportError:
+        return
+    from invpend.exercises.grader import started_again_once
+
+    if not hasattr(nbval.kernel.start_new_kernel, "__wrapped__"):
+        nbval.kernel.start_new_kernel = started_again_once(nbval.kernel.start_new_kernel)

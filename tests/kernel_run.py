@@ -1,20 +1,15 @@
-"""A notebook executed in a fresh kernel for a test, started again once when the kernel exits
-before it answers (:data:`invpend.exercises.grader.KERNEL_START_FAILED`): a port picked for it
-was taken by another process before it bound it, seen under the suite's parallel load."""
+"""A notebook executed in a fresh kernel for a test, its start tried once more when the kernel
+exits before it answers (:func:`invpend.exercises.grader.started_again_once`)."""
 
 from __future__ import annotations
 
 from nbclient import NotebookClient
 
-from invpend.exercises.grader import KERNEL_START_FAILED
+from invpend.exercises.grader import started_again_once
 
 
 def execute(nb, cwd, timeout: float):
-    """Execute ``nb`` in place with the working folder ``cwd``; the kernel start is tried twice."""
-    for attempt in (1, 2):
-        try:
-            return NotebookClient(nb, timeout=timeout, kernel_name="python3",
-                                  resources={"metadata": {"path": str(cwd)}}).execute()
-        except RuntimeError as exc:
-            if attempt == 2 or KERNEL_START_FAILED not in str(exc):
-                raise
+    """Execute ``nb`` in place with the working folder ``cwd``."""
+    client = lambda: NotebookClient(nb, timeout=timeout, kernel_name="python3",  # noqa: E731
+                                    resources={"metadata": {"path": str(cwd)}}).execute()
+    return started_again_once(client)()

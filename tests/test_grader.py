@@ -194,3 +194,35 @@ def test_a_kernel_that_dies_before_it_answers_is_started_again_once(monkeypatch)
                         lambda self, **kw: (_ for _ in ()).throw(RuntimeError("no such kernel")))
     rows = grader.grade_notebook(job, timeout=60)
     assert all("could not be run" in r["feedback"] for r in rows if not r["feedback"].startswith("open exercise"))
+
+
+def test_started_again_once_retries_only_a_kernel_that_died_before_answering():
+    from invpend.exercises.grader import KERNEL_START_FAILED, started_again_once
+
+    def flaky(failures, message=KERNEL_START_FAILED):
+        calls = []
+
+        def start(x):
+            calls.append(x)
+            if len(calls) <= failures:
+                raise RuntimeError(message)
+            return x * 2
+        return start, calls
+
+    start, calls = flaky(1)
+    assert started_again_once(start)(21) == 42 and calls == [21, 21]
+    start, calls = flaky(2)
+    with pytest.raises(RuntimeError, match="before replying"):
+        started_again_once(start)(1)
+    assert len(calls) == 2
+    start, calls = flaky(1, "no such kernel")
+    with pytest.raises(RuntimeError, match="no such kernel"):
+        started_again_once(start)(1)
+    assert len(calls) == 1
+
+
+def test_nbval_kernel_starts_are_started_again_once():
+    import nbval.kernel
+
+    assert getattr(nbval.kernel.start_new_kernel, "__wrapped__", None) is not None, "conftest.py did not wrap nbval"
+

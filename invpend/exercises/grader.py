@@ -22,6 +22,7 @@ from __future__ import annotations
 import concurrent.futures
 import csv
 import dataclasses
+import functools
 import json
 import re
 import shutil
@@ -141,6 +142,24 @@ def _rows(job: Job, exercises, reason: str) -> list[dict]:
 KERNEL_START_FAILED = "Kernel died before replying to kernel_info"
 
 
+def started_again_once(start):
+    """``start`` (a call that starts a kernel) made to try once more when the kernel exits before it
+    answers (:data:`KERNEL_START_FAILED`). Its ports are picked free and bound by the kernel later,
+    and another process can take one in between; that says nothing of the notebook, so it is not a
+    result. Any other error, or a second failure, is raised."""
+
+    @functools.wraps(start)
+    def run(*args, **kwargs):
+        try:
+            return start(*args, **kwargs)
+        except RuntimeError as exc:
+            if KERNEL_START_FAILED not in str(exc):
+                raise
+        return start(*args, **kwargs)
+
+    return run
+
+
 def grade_notebook(job: Job, timeout: float = 120.0, kernel_name: str = "python3") -> list[dict]:
     """Run one submission on a temporary copy and return its gradebook rows (never raises)."""
     import nbformat
@@ -160,25 +179,20 @@ def grade_notebook(job: Job, timeout: float = 120.0, kernel_name: str = "python3
         copy = Path(tmp) / job.path.name
         shutil.copyfile(job.path, copy)  # the notebook's own folder for relative paths; never the original
         deadline = time.monotonic() + timeout
+
+        def run():
+            client = NotebookClient(nb, timeout=timeout, kernel_name=kernel_name, allow_errors=True,
+                                    resources={"metadata": {"path": tmp}})
+            with client.setup_kernel():
+                for index, cell in enumerate(nb.cells):
+                    remaining = deadline - time.monotonic()
+                    if remaining <= 0:
+                        raise CellTimeoutError("time limit")
+                    client.timeout = max(1, int(remaining) + 1) if index < len(nb.cells) - 1 else max(30, int(remaining))
+                    client.execute_cell(cell, index)
+
         try:
-            for attempt in (1, 2):
-                client = NotebookClient(nb, timeout=timeout, kernel_name=kernel_name, allow_errors=True,
-                                        resources={"metadata": {"path": tmp}})
-                try:
-                    with client.setup_kernel():
-                        for index, cell in enumerate(nb.cells):
-                            remaining = deadline - time.monotonic()
-                            if remaining <= 0:
-                                raise CellTimeoutError("time limit")
-                            client.timeout = (max(1, int(remaining) + 1) if index < len(nb.cells) - 1
-                                              else max(30, int(remaining)))
-                            client.execute_cell(cell, index)
-                    break
-                except RuntimeError as exc:
-                    # before any cell ran: the kernel could not bind a port picked for it (another
-                    # process took it in between), which says nothing of the submission
-                    if attempt == 2 or KERNEL_START_FAILED not in str(exc):
-                        raise
+            started_again_once(run)()
         except CellTimeoutError:
             return _rows(job, exercises, f"notebook timed out (limit {timeout:g} s): not graded")
         except DeadKernelError:
