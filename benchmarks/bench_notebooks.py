@@ -13,8 +13,9 @@ against its target:
 - the whole course under 60 s;
 - the derivation under 2 s.
 
-The reference loop's time, printed at the start and the end, is the machine's speed then: compare
-figures from different runs only at similar reference times.
+The reference loop's time, printed at the start and the end, is the machine's pure-Python speed
+then: compare figures from different runs only at similar reference times. It does not show every
+slowdown (the full suite once took 45 % longer with the loop only 7 % slower).
 
 The CPU column (pytest plus its kernel, from getrusage) is less sensitive to other load than the
 wall time. The machine is shared; run it when it is quiet, and read the numbers as upper bounds.
@@ -96,8 +97,7 @@ def _verdict(value: float | None, target: float) -> str:
 
 def reference_loop_seconds() -> float:
     """Seconds for a fixed pure-Python loop (10 million additions), best of three: the machine's
-    speed at the time, to compare figures taken at different times on a shared virtual machine
-    (its speed was seen to vary by a third within an hour)."""
+    speed at the time, to compare figures taken at different times on a shared virtual machine."""
     best = math.inf
     for _ in range(3):
         t0 = time.perf_counter()
