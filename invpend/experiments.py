@@ -51,7 +51,7 @@ __all__ = [
 
 
 # ----------------------------------------------------------------------------- Table 3
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Table3Result:
     """The measured quantities behind Table 3, per case (1, 2, 3).
 
@@ -306,7 +306,7 @@ def apparent_dead_zone(settings=None) -> float:
     return float(s.dead_zone_V + s.cart_coulomb_N / s.params.G)
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class Figure6Result:
     """The runs of Figure 6 and the check of the paper's statement about them.
 
@@ -526,7 +526,7 @@ def dead_zone_experiment(params=None, *, gains=None, dead_zone=None, dt=None, t_
                           pred, runs, wob, settings)
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class RigCompensationResult:
     """The laws of :data:`DZ_RIG_LAWS` on the virtual rig (SYNTHETIC), sensor noise on and off.
 

@@ -10,6 +10,7 @@ independent computations, and that the CLI, the README and notebook 14 render th
 from __future__ import annotations
 
 import ast
+import dataclasses
 import json
 import math
 import subprocess
@@ -209,6 +210,96 @@ def test_claim_ids_are_written_literally():
 def test_claim_lookup_names_close_ids():
     with pytest.raises(KeyError, match="table1-eps"):
         rep.claim("table1-epsilon")
+
+
+def _case2_gain_one_bit_up() -> list:
+    """Table 2 with case 2's k1 moved by one bit (the smallest change of a printed input)."""
+    cases = paper.table2()
+    K = cases[1].gains.copy()
+    K[0] = np.nextafter(K[0], np.inf)
+    cases[1] = dataclasses.replace(cases[1], gains=K)
+    return cases
+
+
+def test_evaluations_share_the_experiments_that_do_not_read_table1(ctx):
+    """Another Table 1, the same Table 2 and sampling period: the virtual rig's runs and Fig. 6 are computed once."""
+    p = paper.table1()
+    other = rep.Context(p.replace(eps=p.eps / 10))
+    assert other.virtual_table3() is ctx.virtual_table3()
+    assert other.rig_compensation() is ctx.rig_compensation()
+    assert other.fig6() is ctx.fig6()
+    assert other.model()[0] is not ctx.model()[0]  # what Table 1 enters stays the context's own
+
+
+def test_a_changed_table2_or_sampling_period_reaches_the_shared_experiments(ctx):
+    changed = rep.Context(inputs={"table2": _case2_gain_one_bit_up()})
+    k1 = changed.case(2).gains[0]
+    assert k1 != ctx.case(2).gains[0]
+    assert changed.virtual_table3() is not ctx.virtual_table3() and changed.virtual_table3().gains[2][0] == k1
+    assert changed.rig_compensation() is not ctx.rig_compensation() and changed.rig_compensation().gains[0] == k1
+    assert changed.fig6() is ctx.fig6()  # Fig. 6 reads the sampling period only
+    rows = [dict(r, value_s=0.003) if r["quantity"].startswith("sampling period used") else r
+            for r in paper.sampling_periods()]
+    faster = rep.Context(inputs={"sampling_periods": rows})
+    assert faster.fig6() is not ctx.fig6() and faster.fig6().settings["dt"] == 0.003
+
+
+def test_a_shared_result_is_the_experiment_itself_and_read_only(ctx):
+    from invpend.experiments import rig_compensation_experiment
+
+    shared = ctx.rig_compensation()
+    own = rig_compensation_experiment(gains=paper.table2()[1].gains, laws=("linear (no fix)", "gain schedule b = 3"))
+    assert list(own.runs) == list(shared.runs)
+    for key, run in own.runs.items():  # bitwise the experiment called directly
+        assert run.states.tobytes() == shared.runs[key].states.tobytes() and run.v.tobytes() == shared.runs[key].v.tobytes()
+    assert repr(own.wobble) == repr(dict(shared.wobble))
+    own.runs["noise on", "linear (no fix)"].states[0, 1] = 1.0  # the caller's own result: writable
+    run = shared.runs["noise on", "linear (no fix)"]
+    with pytest.raises(ValueError, match="read-only"):
+        run.states[0, 1] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        run.options["controller"].K[0] = 0.0
+    with pytest.raises(TypeError):
+        shared.runs["noise on", "linear (no fix)"] = run
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        shared.gains = None
+    virtual = ctx.virtual_table3()
+    with pytest.raises(ValueError, match="read-only"):
+        virtual.runs[2].theta[0] = 0.0
+    assert rep.context.shared.cache_info().maxsize == rep.context.SHARED_SIZE
+
+
+def test_the_printed_matrices_structure_is_shared_until_they_change():
+    claim = rep.claim("printedAB-structure")
+    p = paper.table1()
+    claim.evaluate(rep.Context())
+    before = rep.context.shared.cache_info()
+    claim.evaluate(rep.Context(p.replace(J=10 * p.J)))  # another Table 1: the printed A, B's part is kept
+    kept = rep.context.shared.cache_info()
+    assert (kept.hits, kept.misses) == (before.hits + 1, before.misses)
+    A, B = (np.array(M, dtype=float) for M in paper.printed_matrices())
+    A[2, 1] = np.nextafter(A[2, 1], np.inf)
+    claim.evaluate(rep.Context(inputs={"printed_matrices": (A, B)}))  # one bit of A32 changed: computed again
+    assert rep.context.shared.cache_info().misses == kept.misses + 1
+
+
+def test_symbolic_results_are_kept_by_the_expression_structure():
+    import sympy as sp
+
+    calls = []
+
+    @rep.core.symbolic_memo
+    def printed(expr):
+        calls.append(expr)
+        return sp.sstr(expr)
+
+    x, slip = sp.Symbol("x"), sp.Symbol("slip")
+    assert printed(x + 1) == printed(sp.Add(1, x)) == "x + 1" and len(calls) == 1
+    assert printed(x + 1 + slip) == "slip + x + 1" and len(calls) == 2  # a counterfactual's slip: a new key
+    assert printed(sp.Integer(2) * x) != printed(sp.Float(2.0) * x)  # keyed by structure, not by == alone
+    for i in range(rep.core.SYMBOLIC_MEMO_SIZE + 1):
+        printed(x + i)
+    assert len(printed.memo) == rep.core.SYMBOLIC_MEMO_SIZE  # bounded
 
 
 def test_registry_uses_the_one_design_plant(ctx, outcomes):

@@ -5,12 +5,24 @@
 Shared computations (the model, the placed gains, the experiments) are memoised on the context
 object, so they live exactly as long as one evaluation: nothing tied to Table 1 is cached at
 module level, and a perturbed Table 1 reaches every claim that depends on it.
+
+What reads nothing of the context's Table 1 is shared by every evaluation of one process instead
+(:func:`shared`: a bounded memo of :data:`SHARED_SIZE` results): Table 3 and the compensation on the
+virtual rig (:data:`invpend.rig.TRUE_PARAMS` with Table 2's printed gains), Figure 6
+(:func:`invpend.experiments.figure6_experiment` takes Table 1 as printed; of the context it reads the
+sampling period) and the structure of the printed A, B. Each is keyed by every argument it is given
+(an array by its bits, the sampling period, the laws, the rig's options), so a changed Table 2,
+sampling period or printed matrix still reaches it, and what it returns is made read-only. The
+symbolic checks of the equations keep their SymPy results likewise (:func:`.core.symbolic_memo`):
+they read no number at all.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import re
+import types
 
 import numpy as np
 
@@ -53,10 +65,77 @@ def _memo(method):
     return wrapper
 
 
-def _readonly(*arrays):
-    for a in arrays:
-        a.setflags(write=False)
-    return arrays
+SHARED_SIZE = 16
+"""Results the process-level memo :func:`shared` keeps (the least recently used goes first)."""
+
+
+@functools.lru_cache(maxsize=SHARED_SIZE)
+def shared(experiment, *key):
+    """``experiment(*key)``, computed once per process for equal keys and made read-only (:func:`_read_only`).
+
+    Only for experiments that read nothing of a context but their arguments (see the module's docstring).
+    """
+    return _read_only(experiment(*key))
+
+
+def _read_only(obj):
+    """``obj`` made read-only for sharing: arrays write=False, dicts read-only mappings, lists tuples, and so
+    each field of a dataclass (the experiments' results are frozen dataclasses); of other objects (the control
+    laws in a run's options) the arrays they hold."""
+    if isinstance(obj, np.ndarray):
+        obj.setflags(write=False)
+        return obj
+    if isinstance(obj, (dict, types.MappingProxyType)):
+        return types.MappingProxyType({k: _read_only(v) for k, v in obj.items()})
+    if type(obj) in (list, tuple):
+        return tuple(_read_only(v) for v in obj)
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            frozen = _read_only(value)
+            if frozen is not value:  # a frozen dataclass's field is set the way its own __init__ sets it
+                object.__setattr__(obj, f.name, frozen)
+    elif hasattr(obj, "__dict__") and not isinstance(obj, (type, types.ModuleType, types.FunctionType)):
+        for value in vars(obj).values():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+    return obj
+
+
+def array_key(values) -> tuple:
+    """A float array (gains, a printed matrix) as a key of :func:`shared` that tells apart any two arrays that
+    differ in one bit: (shape, float64 bytes)."""
+    a = np.asarray(values, dtype=float)
+    return a.shape, a.tobytes()
+
+
+def array_from_key(key) -> np.ndarray:
+    """The (read-only) array of an :func:`array_key`."""
+    shape, data = key
+    return np.frombuffer(data, dtype=float).reshape(shape)
+
+
+def _table3_on_virtual_rig(gains: tuple, dt: float, options: tuple):
+    """experiments.table3_experiment on invpend.rig.TRUE_PARAMS; ``gains`` ((case, array_key), ...), ``options``
+    the items of the simulation options."""
+    from .. import rig
+    from ..experiments import table3_experiment
+
+    return table3_experiment(params=rig.TRUE_PARAMS, gains={c: array_from_key(k) for c, k in gains}, dt=dt,
+                             **dict(options))
+
+
+def _compensation_on_virtual_rig(gains: tuple, dt: float, laws: tuple):
+    """experiments.rig_compensation_experiment with ``gains`` an array_key."""
+    from ..experiments import rig_compensation_experiment
+
+    return rig_compensation_experiment(gains=array_from_key(gains), dt=dt, laws=laws)
+
+
+def _figure6(dt: float):
+    from ..experiments import figure6_experiment
+
+    return figure6_experiment(dt=dt)
 
 
 class Context:
@@ -135,19 +214,19 @@ class Context:
 
     @_memo
     def model(self):
-        return _readonly(*linear_model(self.table1))
+        return _read_only(tuple(linear_model(self.table1)))
 
     @_memo
     def printed_model(self):
         A, B = self.inputs.get("printed_matrices") or paper.printed_matrices()
-        return _readonly(np.array(A, dtype=float), np.array(B, dtype=float))
+        return _read_only((np.array(A, dtype=float), np.array(B, dtype=float)))
 
     @_memo
     def printed_delta_model(self):
         """Table 1 through (23)-(24) exactly as printed (printed Δ)."""
         from ..derivation import state_matrices_function
 
-        return _readonly(*state_matrices_function("printed")(self.table1))
+        return _read_only(tuple(state_matrices_function("printed")(self.table1)))
 
     @_memo
     def design(self):
@@ -164,7 +243,7 @@ class Context:
         A, B = {"table1": self.model, "printed": self.printed_model, "printed_delta": self.printed_delta_model,
                 "design": lambda: (self.design().A, self.design().B)}[plant]()
         K = place_gains(A, B, self.case(case).poles)
-        return _readonly(K)[0]
+        return _read_only(K)
 
     # ------------------------------------------------------------------ rounding
 
@@ -269,8 +348,7 @@ class Context:
     @_memo
     def table3(self) -> tuple:
         """(printed gains on Table 1 (or the message of the fall), model with re-placed gains, virtual rig)."""
-        from .. import rig
-        from ..experiments import table3_experiment, virtual_rig_options
+        from ..experiments import table3_experiment
 
         printed = self.experiment_gains()
         try:
@@ -282,8 +360,14 @@ class Context:
         replaced = {c: self.placed(c, "table1") for c in (1, 2, 3)}
         replaced.update(self.inputs.get("gains", {}))  # a counterfactual's gains for the model
         model = table3_experiment(params=self.table1, gains=replaced, velocity="difference")
-        virtual = table3_experiment(params=rig.TRUE_PARAMS, gains=printed, **virtual_rig_options())
-        return on_t1, model, virtual
+        return on_t1, model, self.virtual_table3()
+
+    def virtual_table3(self):
+        """Table 3 on the virtual rig with the printed gains (shared by evaluations, read-only)."""
+        from ..experiments import virtual_rig_options
+
+        gains = tuple((c, array_key(K)) for c, K in self.experiment_gains().items())
+        return shared(_table3_on_virtual_rig, gains, paper.sampling_period(), tuple(virtual_rig_options().items()))
 
     @_memo
     def dead_zone(self):
@@ -293,18 +377,14 @@ class Context:
         return dead_zone_experiment(params=self.table1, gains=self.placed(2, "table1"),
                                     dead_zone=self.inputs.get("dead_zone"), laws=laws)
 
-    @_memo
     def rig_compensation(self):
-        from ..experiments import rig_compensation_experiment
+        """The compensation on the virtual rig, case 2's printed gains (shared by evaluations, read-only)."""
+        return shared(_compensation_on_virtual_rig, array_key(self.experiment_gains()[2]), paper.sampling_period(),
+                       ("linear (no fix)", "gain schedule b = 3"))
 
-        return rig_compensation_experiment(gains=self.experiment_gains()[2],
-                                           laws=("linear (no fix)", "gain schedule b = 3"))
-
-    @_memo
     def fig6(self):
-        from ..experiments import figure6_experiment
-
-        return figure6_experiment(dt=self.dt_used())
+        """Figure 6 at the sampling period used (shared by evaluations, read-only)."""
+        return shared(_figure6, self.dt_used())
 
     @_memo
     def printed_dead_zone_fall(self):

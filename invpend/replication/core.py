@@ -20,7 +20,9 @@ Kinds (the summary counts them apart): ``equation``, ``printed number``, ``rig e
 
 from __future__ import annotations
 
+import collections
 import dataclasses
+import functools
 import math
 from typing import Callable
 
@@ -275,6 +277,37 @@ def vec(xs, digits=4) -> str:
     return "[" + ", ".join(fmt(x, digits) for x in np.ravel(xs)) + "]"
 
 
+SYMBOLIC_MEMO_SIZE = 256
+"""Results each :func:`symbolic_memo` function keeps (the least recently used goes first)."""
+
+
+def symbolic_memo(fun):
+    """Memoise a function of SymPy expressions for the process, keyed by their exact structure (``srepr``).
+
+    For the symbolic checks and their evidence: they read no number of Table 1 (a slip of a counterfactual is
+    part of the expression, hence of the key), and what the memoised functions return (a bool, a string, an
+    expression) is immutable, so evaluations can share it.
+    """
+    import sympy as sp
+
+    memo = collections.OrderedDict()
+
+    @functools.wraps(fun)
+    def wrapper(*exprs):
+        key = tuple(sp.srepr(e) for e in exprs)
+        if key in memo:
+            memo.move_to_end(key)
+            return memo[key]
+        value = memo[key] = fun(*exprs)
+        if len(memo) > SYMBOLIC_MEMO_SIZE:
+            memo.popitem(last=False)
+        return value
+
+    wrapper.memo = memo
+    return wrapper
+
+
+@symbolic_memo
 def sym(expr) -> str:
     """A SymPy expression as inline Markdown code; a matrix as its nonzero entries, each factored
     (a 4 x 4 difference of rational functions printed whole is unreadable)."""

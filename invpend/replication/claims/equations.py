@@ -13,7 +13,7 @@ import numpy as np
 import sympy as sp
 
 from ..core import (AFTER_CORRECTION, DEFINITION, EQUATION, NOT_REPRODUCED, REPRODUCED, Counterfactual, Result,
-                    decide, fmt, register, sym)
+                    decide, fmt, register, sym, symbolic_memo)
 
 G_EQ = "Equations (1)-(26): model"
 G_EST = "Equations (27)-(37): estimation (section 5)"
@@ -35,11 +35,23 @@ def _plus(expr, slip):
     return expr.applyfunc(lambda e: e + slip) if hasattr(expr, "applyfunc") else expr + slip
 
 
+@symbolic_memo
 def _zero(expr) -> bool:
     """Exactly zero? (rational simplification first, full simplify only if needed)."""
     if sp.cancel(sp.together(expr)) == 0:
         return True
     return sp.simplify(expr) == 0
+
+
+@symbolic_memo
+def _is_zero(expr) -> bool:
+    """derivation.is_zero (expand, sin² + cos² = 1, cancel), for a scalar or a matrix."""
+    from ... import derivation as d
+
+    return bool(d.is_zero(expr))
+
+
+_simplify = symbolic_memo(sp.simplify)
 
 
 # ----------------------------------------------------------------------------- (1)-(26)
@@ -99,7 +111,7 @@ def _eq_check(claim_id: str):
         row = _eq_rows()[k]
         slip = ctx.slip(claim_id)
         difference = _plus(row.difference, slip)
-        holds = bool(d.is_zero(difference))
+        holds = _is_zero(difference)
         ev = [f"derivation.compare_printed(): residual(printed) - residual(derived) = {sym(difference)} "
               f"(kind: {row.kind})."]
         if row.note:
@@ -107,7 +119,7 @@ def _eq_check(claim_id: str):
         corrected, correction = False, ""
         if claim_id == "eq18" and not holds:
             s = d.symbols()
-            corrected = bool(d.is_zero(difference.subs(s.u, s.mu)))
+            corrected = _is_zero(difference.subs(s.u, s.mu))
             correction = "OCR: the symbol printed u is μ (the equivalent cart friction of (12))"
             ev.append(f"With u → μ the difference is {sym(difference.subs(s.u, s.mu))}.")
         elif claim_id in ("eq23", "eq24") and not holds:
@@ -116,7 +128,7 @@ def _eq_check(claim_id: str):
             Ad, Bd = d.state_matrices(keep_delta=False)
             P, D = (Ap, Ad) if k == 23 else (Bp, Bd)
             diff = P.subs(s.Delta, d.delta()) - D
-            corrected = all(d.is_zero(e + slip) for e in diff)
+            corrected = all(_is_zero(e + slip) for e in diff)
             correction = "Δ = (m + M) J + m M L² (printed (m + M) J + m L²), proven by eq23-delta; numerators as printed"
             rows = [c for c in _state_matrix_rows() if c["entry"].startswith("A" if k == 23 else "B")]
             nums = sum(1 for c in rows if c["numerator_difference"] == 0)
@@ -125,7 +137,7 @@ def _eq_check(claim_id: str):
         elif claim_id == "eq14":
             s = d.symbols()
             literal = d.belt_force() - s.G * s.v + slip
-            literal_holds = bool(d.is_zero(literal))
+            literal_holds = _is_zero(literal)
             ev.append(f"The force the belt exerts on the cart of (1) is F = G v + {sym(literal)}, so F = G v "
                       f"holds literally: {literal_holds}.")
             corrected = holds
@@ -167,8 +179,8 @@ def _eq23_delta(ctx) -> Result:
     printed = d.printed_delta() + ctx.slip("eq23-delta")
     # the correction is proven by the determinant, and checked dimensionally: every term kg² m²
     corrected_form = (s.m + s.M) * s.J + s.m * s.M * s.L**2 + ctx.slip("eq23-delta")
-    holds = bool(d.is_zero(printed - derived))
-    corrected = bool(d.is_zero(corrected_form - derived))
+    holds = _is_zero(printed - derived)
+    corrected = _is_zero(corrected_form - derived)
     p = ctx.table1
     num_printed = float(d.printed_delta().subs({s.m: p.m, s.M: p.M, s.J: p.J, s.L: p.L}))
     ev = (
@@ -215,7 +227,7 @@ def _eq27(ctx) -> Result:
     printed = sp.sqrt(Jp / (s.m * s.g * s.L)) + ctx.slip("eq27")
     holds = _zero(printed - derived)
     corrected = _zero(2 * sp.pi * printed - derived)  # a period is 2π/ω: the correction is the definition
-    ratio = sp.simplify(derived / printed)
+    ratio = _simplify(derived / printed)
     return Result(decide(holds, corrected), f"T_p = 2π sqrt((J+mL²)/(mgL)) (derived/printed = {ratio})",
                   (f"Hanging pendulum, cart held, ε = 0: (J + m L²) φ'' + m g L φ = 0, ω = {sym(omega)}, "
                    f"period 2π/ω = {sym(derived)}.",
@@ -226,6 +238,16 @@ def _eq27(ctx) -> Result:
                   values={"ratio": float(ratio) if ratio.is_number else float("nan")})
 
 
+@functools.lru_cache(maxsize=None)
+def _cart_speed():
+    """(12) with H = 0 solved for the speed w = x' from rest under a constant voltage V0 (symbolic)."""
+    from ... import derivation as d
+
+    s, e = d.symbols(), _s5()
+    w = sp.Function("w")
+    return sp.dsolve(sp.Eq(s.M * w(e.t).diff(e.t) + s.mu * w(e.t), s.G * e.V0), w(e.t), ics={w(0): 0}).rhs
+
+
 @register("eq28", group=G_EST, kind=EQUATION, source="eq. (28)",
           statement="Without the pendulum, a constant voltage makes the cart's speed rise as K_c (1 - exp(-t/τ)).",
           printed="v2 = K_c (1 - e^{-t/τ})", tolerance="symbolic: the solution of (12) with H = 0 must have this form",
@@ -234,8 +256,7 @@ def _eq28(ctx) -> Result:
     from ... import derivation as d
 
     s, e = d.symbols(), _s5()
-    w = sp.Function("w")
-    sol = sp.dsolve(sp.Eq(s.M * w(e.t).diff(e.t) + s.mu * w(e.t), s.G * e.V0), w(e.t), ics={w(0): 0}).rhs
+    sol = _cart_speed()
     Kc, tau = s.G * e.V0 / s.mu, s.M / s.mu
     holds = _zero(sol - Kc * (1 - sp.exp(-e.t / tau)) - ctx.slip("eq28"))
     return Result(decide(holds), "K_c = G V0/μ, τ = M/μ",
@@ -259,6 +280,7 @@ def _eq29(ctx) -> Result:
         finding="the ratio does not hold", values={"holds": holds})
 
 
+@symbolic_memo
 def _eq30_residual(Km, T):
     from ... import derivation as d
 
@@ -276,7 +298,7 @@ def _eq30(ctx) -> Result:
     s = d.symbols()
     num, den = sp.fraction(sp.together(d.transfer_function()))
     c1, c0 = sp.Poly(sp.expand(den / s.s), s.s).all_coeffs()
-    Km_val, T_val = sp.simplify(num / c0), sp.simplify(c1 / c0)
+    Km_val, T_val = _simplify(num / c0), _simplify(c1 / c0)
     holds = _zero(_eq30_residual(Km_val, T_val) + ctx.slip("eq30"))
     return Result(decide(holds), f"K_m = {sp.sstr(Km_val)}, T = {sp.sstr(T_val)}", (
         f"(13) from derivation.transfer_function(): {sym(d.transfer_function())}.",
@@ -302,6 +324,7 @@ def _eq31(ctx) -> Result:
         finding="neither K_m = G μ nor G/μ makes (30) equal (13)", values={"holds": holds, "corrected": corrected})
 
 
+@functools.lru_cache(maxsize=None)
 def _loop_tf():
     """Closed loop of fig. 4: v = K1 (r - x), plant K_m/(s(1 + sT)); x/r."""
     e = _s5()
@@ -342,7 +365,7 @@ def _eq33(ctx) -> Result:
     num, den = sp.fraction(sp.together(_loop_tf()))
     a2, a1, a0 = sp.Poly(sp.expand(den), e.s).all_coeffs()
     wn = sp.sqrt(a0 / a2)
-    zeta = sp.simplify(a1 / a2 / (2 * wn))
+    zeta = _simplify(a1 / a2 / (2 * wn))
     ok_wn = _zero(wn - sp.sqrt(e.K1 * e.Km / e.T) - ctx.slip("eq33"))
     ok_z = _zero(zeta - sp.sqrt(e.T / (e.K1 * e.Km)) / (2 * e.T))
     return Result(decide(ok_wn and ok_z), f"ω_n = {sp.sstr(wn)}, ζ = {sp.sstr(zeta)}", (
@@ -384,7 +407,7 @@ def _eq36_37(ctx) -> Result:
     ok36 = _zero(1 / (2 * zeta * wn) + ctx.slip("eq36-37") - e.T)
     ok37 = _zero(wn**2 * e.T / e.K1 - e.Km)
     return Result(decide(ok36 and ok37), "both hold", (
-        f"1/(2ζω_n) with (33) = {sym(sp.simplify(1 / (2 * zeta * wn)))}; ω_n² T/K1 = {sym(sp.simplify(wn**2 * e.T / e.K1))}.",
+        f"1/(2ζω_n) with (33) = {sym(_simplify(1 / (2 * zeta * wn)))}; ω_n² T/K1 = {sym(_simplify(wn**2 * e.T / e.K1))}.",
     ), finding="(36) or (37) is not the inverse of (33)", values={"eq36": ok36, "eq37": ok37})
 
 

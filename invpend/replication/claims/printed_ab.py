@@ -81,21 +81,17 @@ for _id, (_mat, _i, _j) in _ENTRIES.items():  # the ids are the literal keys of 
              counterfactual=_AS_TABLE1)(_ab_check(_id))
 
 
-@register("printedAB-structure", group=G_AB, kind=NUMBER, source="section 5, eqs. (23)-(24)",
-          statement="The printed A and B have the form (23)-(24) (the matrices of some cart-pendulum).",
-          printed="A, B of section 5",
-          tolerance="each pair of entries that (23)-(24) tie to one parameter group must agree, with positive values, "
-                    "within the rounding of the printed entries propagated to the pair's ratio",
-          counterfactual=_AS_TABLE1)
-def _ab_structure(ctx) -> Result:
+def _printed_structure(A_key, B_key) -> tuple:
+    """(rows 1-2 and column 1 of A, rows 1-2 of B as in (23)-(24); derivation.structural_ratios; the rounding of
+    the printed entries propagated to each ratio, first order, summed) of the printed A, B (context.array_key):
+    they read the printed matrices only, so evaluations share them (context.shared)."""
     from ...derivation import structural_ratios
-    from ...estimation import params_implied_by_printed_matrices
+    from ..context import array_from_key
 
-    Ap, Bp = ctx.printed_model()
+    Ap, Bp = array_from_key(A_key), array_from_key(B_key)
     top_ok = bool(np.array_equal(Ap[:2], np.array([[0, 0, 1, 0], [0, 0, 0, 1.0]])) and np.all(Ap[2:, 0] == 0)
                   and np.all(Bp[:2] == 0))
     rows = structural_ratios(Ap, Bp)
-    # rounding of the printed entries propagated to each ratio (first order, summed)
     spread = np.zeros(len(rows))
     for mat, i, j in _ENTRIES.values():
         h = _half_unit(_pick(mat, i, j, Ap, Bp))
@@ -105,6 +101,22 @@ def _ab_structure(ctx) -> Result:
             r2 = structural_ratios(A2, B2)
             spread += 0.5 * np.abs([a.first_value / a.second_value - b.first_value / b.second_value
                                     for a, b in zip(r2, rows)])
+    return top_ok, rows, spread
+
+
+@register("printedAB-structure", group=G_AB, kind=NUMBER, source="section 5, eqs. (23)-(24)",
+          statement="The printed A and B have the form (23)-(24) (the matrices of some cart-pendulum).",
+          printed="A, B of section 5",
+          tolerance="each pair of entries that (23)-(24) tie to one parameter group must agree, with positive values, "
+                    "within the rounding of the printed entries propagated to the pair's ratio",
+          counterfactual=_AS_TABLE1)
+def _ab_structure(ctx) -> Result:
+    from ...derivation import structural_ratios
+    from ...estimation import params_implied_by_printed_matrices
+    from ..context import array_key, shared
+
+    Ap, Bp = ctx.printed_model()
+    top_ok, rows, spread = shared(_printed_structure, array_key(Ap), array_key(Bp))
     ev = [f"Rows 1-2 and column 1 of A, rows 1-2 of B as in (23)-(24): {top_ok}."]
     ok_all = top_ok
     for r, s in zip(rows, spread):
