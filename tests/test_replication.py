@@ -122,11 +122,11 @@ def test_every_counted_claim_declares_a_counterfactual():
 
 def test_counterfactuals_change_every_status(ctx, outcomes):
     """Each claim evaluated under its own counterfactual reaches another status: every verdict can fail."""
-    unchanged, contexts = [], {}  # claims that share a counterfactual (the three Table 3 cases) share its context
+    unchanged, contexts = [], {}  # claims whose counterfactuals make one change (Table 3, the dead zone) share a context
     for c in rep.claims():
         if c.counterfactual is None:
             continue
-        key = repr(c.counterfactual)
+        key = (c.counterfactual.table1, c.counterfactual.inputs)
         if key not in contexts:
             contexts[key] = ctx.with_counterfactual(c.counterfactual)
         changed = rep.Outcome(c, c.evaluate(contexts[key]))
@@ -300,6 +300,37 @@ def test_symbolic_results_are_kept_by_the_expression_structure():
     for i in range(rep.core.SYMBOLIC_MEMO_SIZE + 1):
         printed(x + i)
     assert len(printed.memo) == rep.core.SYMBOLIC_MEMO_SIZE  # bounded
+
+
+def test_a_counterfactual_context_keeps_what_its_change_cannot_reach(ctx):
+    design, boundary, model = ctx.design(), ctx.boundary(2, "design", 1.0), ctx.model()
+    delayed = ctx.with_counterfactual(rep.Counterfactual("one sample of delay", inputs=lambda c: {"delay": 1.0}))
+    assert delayed.design() is design and delayed.boundary(2, "design", 1.0) is boundary  # handed on, not recomputed
+    table2 = ctx.with_counterfactual(rep.Counterfactual("k1 one bit up", inputs=lambda c: {"table2": _case2_gain_one_bit_up()}))
+    assert table2.design() is not design and table2.model() is model  # the design read Table 2, the model did not
+    stiff = ctx.with_counterfactual(rep.Counterfactual("J × 10", table1=lambda p: p.replace(J=10 * p.J)))
+    assert stiff.model() is not model  # another Table 1: nothing is handed on
+
+
+def test_a_memoised_result_reads_what_the_results_it_used_read():
+    """An entry built on another one (cached before) depends on the other's inputs too."""
+
+    class Probe(rep.Context):
+        @rep.context._memo
+        def inner(self):
+            return float(self.input("delay", 0.0))
+
+        @rep.context._memo
+        def outer(self):
+            return [self.inner()]
+
+    probe = Probe()
+    probe.inner()
+    outer = probe.outer()
+    same = probe.with_counterfactual(rep.Counterfactual("K1", inputs=lambda c: {"K1": 1.0}))
+    assert same.outer() is outer
+    delayed = probe.with_counterfactual(rep.Counterfactual("delay", inputs=lambda c: {"delay": 1.0}))
+    assert delayed.outer() == [1.0]
 
 
 def test_registry_uses_the_one_design_plant(ctx, outcomes):

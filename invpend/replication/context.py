@@ -53,16 +53,54 @@ _EST = ("J", "eps", "M", "mu", "G")
 
 
 def _memo(method):
-    """Memoise a Context method on the context object (per evaluation, never per process)."""
+    """Memoise a Context method on the context object (per evaluation, never per process).
+
+    Each entry keeps the names of the inputs its computation read, through every method it called (a
+    memoised one adds what its own entry read): :meth:`Context.with_counterfactual` hands an entry on to
+    the new context when the counterfactual changed neither Table 1 nor any of them.
+    """
 
     @functools.wraps(method)
     def wrapper(self, *args):
         key = (method.__name__, args)
         if key not in self._memo:
-            self._memo[key] = method(self, *args)
-        return self._memo[key]
+            reads = set()
+            self._reading.append(reads)
+            try:
+                value = method(self, *args)
+            finally:
+                self._reading.pop()
+            self._memo[key] = (value, frozenset(reads))
+        value, reads = self._memo[key]
+        for enclosing in self._reading:
+            enclosing |= reads
+        return value
 
     return wrapper
+
+
+class _Inputs(dict):
+    """A context's inputs: each name looked up is noted for the memoised computations running (:func:`_memo`)."""
+
+    def __init__(self, inputs, reading: list):
+        super().__init__(inputs)
+        self._reading = reading
+
+    def _note(self, name):
+        for reads in self._reading:
+            reads.add(name)
+
+    def get(self, name, default=None):
+        self._note(name)
+        return super().get(name, default)
+
+    def __getitem__(self, name):
+        self._note(name)
+        return super().__getitem__(name)
+
+    def __contains__(self, name):
+        self._note(name)
+        return super().__contains__(name)
 
 
 SHARED_SIZE = 16
@@ -164,14 +202,23 @@ class Context:
         if unknown:
             raise ValueError(f"inputs must be named from {INPUTS}, got {unknown}")
         self.table1 = paper.table1() if table1 is None else table1
-        self.inputs = inputs
+        self._reading = []  # the read-sets of the memoised computations running, innermost last
+        self.inputs = _Inputs(inputs, self._reading)
         self._memo = {}
 
     def with_counterfactual(self, cf: Counterfactual) -> "Context":
-        """A new context with the counterfactual's changes applied to this one."""
+        """A new context with the counterfactual's changes applied to this one.
+
+        It starts with this context's memoised results that the change cannot reach: all of them that read
+        none of the inputs the counterfactual replaced, if it leaves Table 1 as it is (the same object).
+        """
         t1 = cf.table1(self.table1) if cf.table1 is not None else self.table1
         inputs = {**self.inputs, **(cf.inputs(self) if cf.inputs is not None else {})}
-        return Context(t1, inputs)
+        new = type(self)(t1, inputs)
+        if t1 is self.table1:
+            changed = {n for n in inputs if dict.get(inputs, n) is not dict.get(self.inputs, n)}
+            new._memo = {key: entry for key, entry in self._memo.items() if not entry[1] & changed}
+        return new
 
     # ------------------------------------------------------------------ printed inputs
 
