@@ -34,7 +34,7 @@ def pytest_configure(config):
 # node id -> why it runs in the main run only (each costs seconds; the package's code it reaches is
 # tested on the other Pythons by the tests named)
 MAIN_RUN_ONLY = {
-    "tests/test_site.py::test_no_page_loads_anything_from_another_host":
+    "tests/test_site_browser.py::test_no_page_loads_anything_from_another_host":
         "builds the whole site (nbconvert); the site's other tests build toy ones here",
     "tests/test_replication.py::test_counterfactuals_change_every_status":
         "re-evaluates every claim under its counterfactual; every status itself is tested here (test_status)",

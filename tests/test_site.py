@@ -1,6 +1,6 @@
-"""The course website's builder, without a browser: order, solutions, never-clobber, offline."""
+"""The course website's builder on small courses, without a browser: order, solutions, never-clobber,
+offline (the whole course's site: tests/test_site_browser.py)."""
 
-import re
 from pathlib import Path
 
 import nbformat
@@ -56,18 +56,6 @@ def test_public_build_leaves_solutions_out_and_lecturer_build_keeps_them(tmp_pat
     assert 'href="01_first.html"' in guide
     # a product of SymPy's repr is not read as Markdown emphasis
     assert "<em>" not in first and "sqrt(K_1)*sqrt(K_m)" in first.replace("\\*", "*")
-
-
-def test_no_page_loads_anything_from_another_host(tmp_path):
-    pages = site.build_site(tmp_path / "s", NOTEBOOKS)
-    loads = re.compile(r"""<(?:script|img|link|iframe|source)\b[^>]*(?:src|href)=["'](?:https?:)?//""", re.I)
-    for page in pages:
-        text = page.read_text(encoding="utf-8")
-        assert not loads.findall(text), f"{page.name} loads from another host"
-    ten = (tmp_path / "s" / "10_lqr_and_explorer.html").read_text(encoding="utf-8")
-    assert len(re.findall(r'<input[^>]*disabled[^>]*type="range"', ten)) == 4 and "widget-output" in ten  # the explorer, static
-    twelve = (tmp_path / "s" / "12_figure6_table3.html").read_text(encoding="utf-8")
-    assert "font-awesome" not in twelve and 'class="fa ' not in twelve and "Play" in twelve
 
 
 def test_the_offline_check_sees_a_cdn(tmp_path):

@@ -1,6 +1,7 @@
-"""The course website in a real browser: every page of the built site, served on 127.0.0.1,
-loads without console errors, with its math typeset, every image loaded, every internal link
-resolving and no request to another host. Screenshots: build/screenshots/site/."""
+"""The whole course website, built once for this module: no page asks for anything from another
+host (read from the HTML, no browser needed), and in a real browser every page, served on
+127.0.0.1, loads without console errors, with its math typeset, every image loaded, every internal
+link resolving and no request to another host. Screenshots: build/screenshots/site/."""
 
 from __future__ import annotations
 
@@ -36,12 +37,20 @@ PAGE_STATE = """() => {
 
 
 @pytest.fixture(scope="module")
-def site():
-    require_browser()
+def built_site() -> list:
+    """The course's site built from the stored notebooks into build/site/ (its pages)."""
+    # the site's MathJax copy comes with the `site` extra (environment.txt pins it)
+    pytest.importorskip("jupyter_server_mathjax")
     t0 = time.perf_counter()
     pages = build_site(SITE, REPO / "notebooks")
-    seconds = time.perf_counter() - t0
-    print(f"\nsite: {len(pages)} pages built in {seconds:.1f} s (budget 60 s, a figure, not a test)")
+    print(f"\nsite: {len(pages)} pages built in {time.perf_counter() - t0:.1f} s (budget 60 s, a figure, not a test)")
+    return pages
+
+
+@pytest.fixture(scope="module")
+def site(built_site):
+    require_browser()
+    pages = built_site
     handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(SITE))
     handler.log_message = lambda *a: None
     port = free_port()
@@ -51,6 +60,17 @@ def site():
         yield f"http://127.0.0.1:{port}/", [p.relative_to(SITE).as_posix() for p in pages]
     finally:
         server.shutdown()
+
+
+def test_no_page_loads_anything_from_another_host(built_site):
+    loads = re.compile(r"""<(?:script|img|link|iframe|source)\b[^>]*(?:src|href)=["'](?:https?:)?//""", re.I)
+    for page in built_site:
+        text = page.read_text(encoding="utf-8")
+        assert not loads.findall(text), f"{page.name} loads from another host"
+    ten = (SITE / "10_lqr_and_explorer.html").read_text(encoding="utf-8")
+    assert len(re.findall(r'<input[^>]*disabled[^>]*type="range"', ten)) == 4 and "widget-output" in ten  # the explorer, static
+    twelve = (SITE / "12_figure6_table3.html").read_text(encoding="utf-8")
+    assert "font-awesome" not in twelve and 'class="fa ' not in twelve and "Play" in twelve
 
 
 def raw_math(text: str) -> list[str]:
