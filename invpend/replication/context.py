@@ -4,7 +4,8 @@
 :class:`invpend.PendulumParams` ("Table 1"; default as printed) and evaluate the claims in it.
 Shared computations (the model, the placed gains, the experiments) are memoised on the context
 object, so they live exactly as long as one evaluation: nothing tied to Table 1 is cached at
-module level, and a perturbed Table 1 reaches every claim that depends on it.
+module level, and a perturbed Table 1 reaches every claim that depends on it. A counterfactual's
+context (:meth:`Context.with_counterfactual`) starts with the entries its change cannot reach.
 
 What reads nothing of the context's Table 1 is shared by every evaluation of one process instead
 (:func:`shared`: a bounded memo of :data:`SHARED_SIZE` results): Table 3 and the compensation on the
