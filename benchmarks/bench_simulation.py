@@ -11,6 +11,9 @@ Compares, in one run on this machine:
    :func:`invpend.simulate_batch`, against 300 of those solve_ivp loops (a subset is timed and the
    total extrapolated linearly; the script says how many).
 
+It also times the run of 1. on the virtual rig's loop (:func:`invpend.experiments.virtual_rig_options`:
+stick-slip friction, noise, limit switches; gains placed on the rig's true parameters), per sample.
+
 "The same accuracy": the errors of both integrators are measured on the same loop without
 the converters (whose rounding makes a closed loop's trajectory jump by an LSB when a code
 flips, which would hide the integration error), against solve_ivp DOP853 at rtol 1e-12. The
@@ -129,6 +132,13 @@ def main():
     t_obj, r_obj = timed(lambda: invpend.simulate(p, controller=PaperLaw(K, DT), t_end=T_END, x0=X0, **conv), repeat=3)
     same = np.array_equal(r_gain.states, r_obj.states)
     print(f"  controller object (PaperLaw)         {t_obj * 1e3:8.1f} ms   gains {t_gain * 1e3:.1f} ms; same states: {same}")
+    # the virtual rig's loop (Karnopp stick-slip friction, sensor noise, limit switches, end stops)
+    from invpend.experiments import virtual_rig_options
+
+    from invpend.rig import TRUE_PARAMS as q
+    Kq = place_gains(*invpend.linear_model(q), invpend.paper.table2()[1].poles)
+    t_rig, r_rig = timed(lambda: invpend.simulate(q, Kq, DT, T_END, X0, **virtual_rig_options()), repeat=3)
+    print(f"  virtual rig's loop (stick-slip)      {t_rig * 1e3:8.1f} ms   {t_rig / len(r_rig.t) * 1e6:.1f} us per sample")
 
     # ---- sweep of 300
     rng = np.random.default_rng(0)

@@ -65,7 +65,7 @@ class Quantizer:
         if isinstance(value, float) and math.isfinite(value):
             lo, lsb, top = self._scalar
             k = math.floor((value - lo) / lsb + 0.5)
-            return lo + min(max(k, 0), top) * lsb
+            return lo + (0 if k < 0 else top if k > top else k) * lsb
         return self.value(self.code(value))
 
 

@@ -2,10 +2,11 @@
 
 Contents
 --------
-rk4_step   one step of the classical fourth-order Runge-Kutta method on a tuple of states
-expm       the matrix exponential (``scipy.linalg.expm``)
-zoh        a linear plant sampled through a zero-order hold: Φ = exp(AΔt), Γ = ∫ exp(As) ds B
-run_around the ends of the run of True values of a grid scan that contains a given index
+rk4_step    one step of the classical fourth-order Runge-Kutta method on a tuple of states
+rk4_stepper that step generated for a number of components and inputs, to bind once
+expm        the matrix exponential (``scipy.linalg.expm``)
+zoh         a linear plant sampled through a zero-order hold: Φ = exp(AΔt), Γ = ∫ exp(As) ds B
+run_around  the ends of the run of True values of a grid scan that contains a given index
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 
 from ._checks import positive as _positive
 
-__all__ = ["rk4_step", "expm", "zoh", "run_around"]
+__all__ = ["rk4_step", "rk4_stepper", "expm", "zoh", "run_around"]
 
 
 def rk4_step(f, y: tuple, h, *args) -> tuple:
@@ -26,16 +27,17 @@ def rk4_step(f, y: tuple, h, *args) -> tuple:
     ``f`` returns a sequence of their derivatives; the step returns a tuple. With k1 = f(y), k2 = f(y + h/2 k1), k3 = f(y + h/2 k2),
     k4 = f(y + h k3), the step is y + h/6 (k1 + 2 (k2 + k3) + k4); its local error is O(h⁵).
     """
-    return _rk4_unrolled(len(y))(f, y, h, args)
+    return rk4_stepper(len(y), len(args))(f, y, h, *args)
 
 
 @functools.lru_cache(maxsize=None)
-def _rk4_unrolled(n: int):
-    """:func:`rk4_step`'s formula written out for ``n`` components.
+def rk4_stepper(n: int, n_args: int = 0):
+    """:func:`rk4_step` for ``n`` components and ``n_args`` held inputs: ``step(f, y, h, *args)``.
 
     On Python floats a loop over the components (a list comprehension per stage) costs about
     twice the whole step written out, so the step is generated once per length, term by term in
-    the order of the formula above (the same floating-point operations as the loop).
+    the order of the formula above (the same floating-point operations as the loop), and it
+    passes the inputs to ``f`` one by one. A loop that takes many steps can bind it once.
     """
     def stage(k, c):  # the tuple y + c k
         return "(" + "".join(f"y{i} + {c} * {k}{i}, " for i in range(n)) + ")"
@@ -43,14 +45,15 @@ def _rk4_unrolled(n: int):
     def names(k):
         return "".join(f"{k}{i}, " for i in range(n))
 
+    args = "".join(f", u{j}" for j in range(n_args))
     source = (
-        "def step(f, y, h, args):\n"
+        f"def step(f, y, h{args}):\n"
         "    h2 = 0.5 * h\n"
         f"    {names('y')}= y\n"
-        f"    {names('a')}= f(y, *args)\n"
-        f"    {names('b')}= f({stage('a', 'h2')}, *args)\n"
-        f"    {names('c')}= f({stage('b', 'h2')}, *args)\n"
-        f"    {names('d')}= f({stage('c', 'h')}, *args)\n"
+        f"    {names('a')}= f(y{args})\n"
+        f"    {names('b')}= f({stage('a', 'h2')}{args})\n"
+        f"    {names('c')}= f({stage('b', 'h2')}{args})\n"
+        f"    {names('d')}= f({stage('c', 'h')}{args})\n"
         "    h6 = h / 6.0\n"
         "    return (" + "".join(f"y{i} + h6 * (a{i} + 2.0 * (b{i} + c{i}) + d{i}), " for i in range(n)) + ")\n")
     namespace = {}

@@ -14,6 +14,16 @@ def test_quantizer_12_bit():
     np.testing.assert_array_equal(q.code(q.value(np.arange(4096))), np.arange(4096))
 
 
+def test_quantizer_on_a_float_is_the_array_rule():
+    q = Quantizer(-10.0, 10.0, 12)
+    # inside the range, on a code, half an LSB either side, and beyond each end (clipped to the end codes)
+    values = [0.0, 1.234, -10.0, -10.0 + q.lsb / 2, 10.0 - q.lsb, 10.0, 10.0 - q.lsb / 2 - 1e-12, -99.0, 99.0]
+    for v in values:
+        got = q(v)
+        assert isinstance(got, float) and got == float(q(np.array([v]))[0])
+    assert q(-99.0) == -10.0 and q(99.0) == 10.0 - q.lsb and q(10.0 - q.lsb / 2 - 1e-12) == 10.0 - q.lsb
+
+
 def test_quantizer_bad_range():
     with pytest.raises(ValueError, match="hi > lo"):
         Quantizer(1.0, 1.0)

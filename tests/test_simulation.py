@@ -103,6 +103,10 @@ def test_rk4_step_is_the_classical_step_for_any_number_of_components(n):
     fa = lambda y, u: [np.sin(y[i + 1]) - 0.3 * y[i] for i in range(n - 1)] + [u - y[-1] ** 3]  # noqa: E731
     for b, row in enumerate(np.stack(rk4_step(fa, batch, h, 0.7), axis=1)):
         np.testing.assert_allclose(row, _rk4_as_a_loop(f, [a[b] for a in batch], h, 0.7), rtol=1e-14)
+    # the step bound once for n components and one input is the same step
+    from invpend.numerics import rk4_stepper
+
+    assert rk4_stepper(n, 1)(f, y, h, 0.7) == step
     # a step with other weights (Euler-like, 1 1 1 1) is not it
     assert not np.allclose(step, _rk4_as_a_loop(f, y, h, 0.7, weights=(1.0, 1.0, 1.0, 1.0)), rtol=1e-9, atol=0)
 
@@ -305,6 +309,81 @@ def test_bad_batch_lengths(plant, K2):
     p, _, _ = plant
     with pytest.raises(ValueError, match="same length"):
         simulate_batch([p, p], K2, [0.01, 0.02, 0.03], 1.0, [0, 0.05, 0, 0])
+
+
+def _karnopp_where(fr, c, xd, thd, r1, r2, a12):
+    """Karnopp's model of the two coupled DOFs on arrays, each branch an np.where: the statement
+    that the loop's two forms (floats for one run, arrays for a batch) must give bit for bit."""
+    Fc, Tc, Fs, Ts = fr.cart_coulomb, fr.pivot_coulomb, fr.cart_static, fr.pivot_static
+    band_x, band_p = np.abs(xd) < fr.stick_velocity[0], np.abs(thd) < fr.stick_velocity[1]
+    Fk, Tk = Fc * np.sign(xd), Tc * np.sign(thd)
+    for _ in range(2):
+        Freq = np.where(band_p, r1, r1 - a12 * (r2 - Tk) / c.a22)
+        Treq = np.where(band_x, r2, r2 - a12 * (r1 - Fk) / c.a11)
+        cs, ps = band_x & (np.abs(Freq) <= Fs), band_p & (np.abs(Treq) <= Ts)
+        Fk = np.where(band_x, np.where(cs, Fk, Fc * np.sign(Freq)), Fk)
+        Tk = np.where(band_p, np.where(ps, Tk, Tc * np.sign(Treq)), Tk)
+        band_x, band_p = cs, ps
+    Freq = np.where(ps, r1, r1 - a12 * (r2 - Tk) / c.a22)
+    Treq = np.where(cs, r2, r2 - a12 * (r1 - Fk) / c.a11)
+    return np.where(cs, Freq, Fk), np.where(ps, Treq, Tk), cs, ps
+
+
+def _same_bits(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return np.array_equal(a, b) and np.array_equal(np.signbit(a), np.signbit(b))
+
+
+def test_stick_slip_forms_agree_bit_for_bit(plant):
+    import itertools
+
+    from invpend.simulation.options import Friction
+    from invpend.simulation.plant import Ops, Plant
+
+    p = plant[0]
+    fr = Friction("stick_slip", 1.0, 2e-3, 2.0, 4e-3, stick_velocity=(1e-3, 1e-2))
+    vx, vth = fr.stick_velocity
+    # velocities in and out of each band (and -0.0, which the projection onto sticking makes),
+    # net forces below and above the static levels, two couplings a12 = m L cos θ
+    grid = np.array(list(itertools.product(
+        [-3 * vx, -0.5 * vx, -0.0, 0.0, 0.5 * vx, 3 * vx], [-3 * vth, -0.0, 0.5 * vth, 3 * vth],
+        [-3.0, -1.9, 0.0, 1.5, 1.98, 2.5], [-6e-3, -3e-3, 0.0, 2e-3, 3.5e-3, 5e-3], [0.014, -0.01]))).T
+    one = Plant([p], fr, Ops(True))
+    scalar = [one.friction(*map(float, g)) + tuple(one.stuck) for g in grid.T]
+    F1, T1, cs1, ps1 = (np.array(col) for col in zip(*scalar))
+    many = Plant([p] * grid.shape[1], fr, Ops(False))
+    FB, TB = many.friction(*grid)
+    FW, TW, csW, psW = _karnopp_where(fr, many.c, *grid)
+    for a, b in [(F1, FW), (T1, TW), (FB, FW), (TB, TW)]:
+        assert _same_bits(a, b)
+    for a, b in [(cs1, csW), (ps1, psW), (many.stuck[0], csW), (many.stuck[1], psW)]:
+        np.testing.assert_array_equal(a, b)
+    # the grid covers every case: each pair of flags, and each DOF breaking away inside its band
+    assert {(bool(a), bool(b)) for a, b in zip(csW, psW)} == {(False, False), (False, True), (True, False), (True, True)}
+    assert np.any((np.abs(grid[0]) < vx) & ~csW) and np.any((np.abs(grid[1]) < vth) & ~psW)
+    # the flip: a cart at rest with the pivot sliding sticks while the net force that holds it
+    # (coupled through the pivot's kinetic torque) is within the static level, and breaks away beyond
+    a12, r2 = 0.014, 1e-3
+    hold = fr.cart_static + a12 * (r2 - fr.pivot_coulomb) / one.c.a22
+    F_in, _ = one.friction(0.0, 3 * vth, hold - 1e-6, r2, a12)
+    assert one.stuck == [True, False] and F_in == hold - 1e-6 - a12 * (r2 - fr.pivot_coulomb) / one.c.a22
+    F_out, _ = one.friction(0.0, 3 * vth, hold + 1e-6, r2, a12)
+    assert one.stuck == [False, False] and F_out == fr.cart_coulomb
+
+
+def test_stick_band_of_the_plant():
+    from invpend.simulation.options import Friction
+    from invpend.simulation.plant import Ops, Plant
+
+    p = invpend.paper.table1()
+    fr = Friction("stick_slip", 1.0, 2e-3, stick_velocity=(1e-3, 1e-2))
+    one = Plant([p], fr, Ops(True))
+    assert one.in_stick_band((0.0, 0.0, 0.5e-3, 1.0)) and one.in_stick_band((0.0, 0.0, 1.0, -0.5e-2))
+    assert not one.in_stick_band((0.0, 0.0, 2e-3, 2e-2))
+    many = Plant([p, p], fr, Ops(False))
+    z = np.zeros(2)
+    assert many.in_stick_band((z, z, np.array([2e-3, 0.5e-3]), np.array([2e-2, 2e-2])))
+    assert not many.in_stick_band((z, z, np.array([2e-3, -2e-3]), np.array([2e-2, 2e-2])))
 
 
 def test_stick_slip_friction_law():

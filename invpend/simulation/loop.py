@@ -110,6 +110,9 @@ class Loop:
         self.has_vdist = any(p.voltage for p in self.pulses)
         self.per_step = o.rail.rail is not None or self.has_vdist  # else the voltage is constant per segment
         self.has_fdist = any(p.force or p.torque for p in self.pulses)
+        # the option values the stages read every sample or substep
+        self.v_max, self.dead_zone, self.rail = o.actuator.v_max, o.actuator.dead_zone, o.rail.rail
+        self.max_state, self.fall_angle = o.stop.max_state, o.stop.fall_angle
         self.zero = 0.0 if self.scalar else np.zeros(B)
         self.nan = math.nan if self.scalar else np.full(B, np.nan)
         self._setup_noise()
@@ -178,9 +181,11 @@ class Loop:
             if self.noise_block is None or j >= len(self.noise_block):
                 self.noise_start, j = k, 0
                 size = min(_NOISE_CHUNK, self.n - k)
-                self.noise_block = self.rng.standard_normal((size, self.B, 2)) * self.o.noise.sigma
-            w = self.noise_block[j]
-            yx, yth = yx + self.col(w[:, 0]), yth + self.col(w[:, 1])
+                block = self.rng.standard_normal((size, self.B, 2)) * self.o.noise.sigma
+                # row j: the (x, θ) noise of sample noise_start + j, floats for one run, arrays (B,) for a batch
+                self.noise_block = block[:, 0, :].tolist() if self.scalar else block.transpose(0, 2, 1)
+            wx, wth = self.noise_block[j]
+            yx, yth = yx + wx, yth + wth
         qx, qt = self.adc
         return (yx if qx is None else qx(yx)), (yth if qt is None else qt(yth))
 
@@ -239,21 +244,38 @@ class Loop:
 
     def motor_voltage(self, vd, t_mid, xpos):
         """The voltage reaching the motor from the D/A output vd: disturbance, saturation, dead zone, switch."""
-        a, ops, rail = self.o.actuator, self.ops, self.o.rail.rail
+        return self._rail_switch(self._amplifier(vd, t_mid), xpos)
+
+    def _amplifier(self, vd, t_mid):
+        """The D/A output vd through a voltage disturbance at t_mid, the saturation and the dead zone."""
+        ops, v_max = self.ops, self.v_max
         if self.has_vdist:
             vd = vd + sum(p.voltage for p in self.pulses if p.t0 <= t_mid < p.t1)
-        if a.v_max is not None:
-            vd = ops.clip(vd, -a.v_max, a.v_max)
-        if a.dead_zone:
-            w = ops.fabs(vd) - a.dead_zone
+        if v_max is not None:
+            vd = ops.clip(vd, -v_max, v_max)
+        if self.dead_zone:
+            w = ops.fabs(vd) - self.dead_zone
             vd = ops.sign(vd) * ops.where(w > 0, w, 0.0 * w)
-        if rail is not None:
-            vd = ops.where(ops.fabs(xpos) >= rail, 0.0 * vd, vd)
         return vd
 
+    def _rail_switch(self, vd, xpos):
+        """The limit switches: no voltage with the cart at or beyond ±rail."""
+        if self.rail is None:
+            return vd
+        ops = self.ops
+        return ops.where(ops.fabs(xpos) >= self.rail, 0.0 * vd, vd)
+
+    def _voltage_at(self, vd, amplified, t, xpos):
+        """motor_voltage(vd, t, xpos), given the amplifier's output when it does not depend on t."""
+        return self._rail_switch(self._amplifier(vd, t) if amplified is None else amplified, xpos)
+
     def _external(self, t_mid):
-        return (sum(p.force for p in self.pulses if p.t0 <= t_mid < p.t1),
-                sum(p.torque for p in self.pulses if p.t0 <= t_mid < p.t1))
+        """The cart force and pivot torque of the pulses on at t_mid, summed as ``sum`` does (from 0)."""
+        F = T = 0
+        for p in self.pulses:
+            if p.t0 <= t_mid < p.t1:
+                F, T = F + p.force, T + p.torque
+        return F, T
 
     def integrate(self, tk, segments):
         """RK4 over [t_k, t_k+1), ``substeps`` steps per segment, with sticking and end stops."""
@@ -262,16 +284,18 @@ class Loop:
         y = self.y
         for seg_len, ucur in segments:
             h = seg_len / self.substeps
-            vv = None if self.per_step else self.motor_voltage(ucur, t, y[0])
+            # the amplifier's output, the same over the segment unless a voltage disturbance is on
+            va = None if self.has_vdist else self._amplifier(ucur, t)
+            vv = va
             for _ in range(self.substeps):
                 if self.per_step:
-                    vv = self.motor_voltage(ucur, t + 0.5 * h, y[0])
+                    vv = self._voltage_at(ucur, va, t + 0.5 * h, y[0])
                 if self.has_fdist:
                     F, T = self._external(t + 0.5 * h)
                 y = plant.step(y, h, vv, F, T)
-                if plant.sticks:
+                if plant.sticks and plant.in_stick_band(y):
                     # project onto sticking: a DOF held by static friction has zero velocity
-                    cs, ps = plant.stuck_now(y, self.motor_voltage(ucur, t + h, y[0]), F, T)
+                    cs, ps = plant.stuck_now(y, self._voltage_at(ucur, va, t + h, y[0]), F, T)
                     y = (y[0], y[1], ops.where(cs, 0.0 * y[2], y[2]), ops.where(ps, 0.0 * y[3], y[3]))
                 if stop is not None:
                     y = self._end_stop(y, stop)
@@ -284,7 +308,7 @@ class Loop:
         ops = self.ops
         x, th, xd, thd = y
         out = ops.fabs(x) > stop
-        if not (out if self.scalar else np.any(out)):
+        if not (out if self.scalar else out.any()):
             return y
         thd = ops.where(out, thd + self.mL * ops.cos(th) * xd / self.Jp, thd)
         self.hit[np.atleast_1d(out) & self.active] = True
@@ -292,11 +316,11 @@ class Loop:
 
     def stop(self, k) -> bool:
         """Flag runs that fell or diverged at sample k + 1 and freeze them; True when all stopped."""
-        big, fall = self.o.stop.max_state, self.o.stop.fall_angle
+        big, fall = self.max_state, self.fall_angle
         if self.scalar:
             x, th, xd, thd = self.y
-            if not (math.isfinite(x) and math.isfinite(th) and math.isfinite(xd) and math.isfinite(thd)) \
-                    or max(abs(x), abs(th), abs(xd), abs(thd)) > big:
+            # nan and inf fail every comparison with the finite max_state: diverged
+            if not (abs(x) <= big and abs(th) <= big and abs(xd) <= big and abs(thd) <= big):
                 self.diverged[0], self.n_valid[0] = True, k + 1
                 return True
             if fall is not None and abs(th) > fall:
@@ -309,10 +333,10 @@ class Loop:
     def _stop_batch(self, k, big, fall) -> bool:
         active = self.active
         Snew = np.stack(self.y, axis=1)
-        bad = ~np.all(np.isfinite(Snew), axis=1) | (np.max(np.abs(Snew), axis=1) > big)
+        bad = ~np.isfinite(Snew).all(axis=1) | (np.abs(Snew).max(axis=1) > big)
         newly_div = bad & active
         newly_fell = active & ~bad & (np.abs(Snew[:, 1]) > fall) if fall is not None else np.zeros(self.B, bool)
-        if np.any(newly_div) or np.any(newly_fell):
+        if newly_div.any() or newly_fell.any():
             # a stopped run is frozen (so that it stays finite): a diverged one at its last finite
             # state, a fallen one at its first state beyond the fall angle, which is the last
             # sample it reports
@@ -324,10 +348,10 @@ class Loop:
             self.n_valid[newly_div] = k + 1
             self.n_valid[newly_fell] = k + 2
             active &= ~(newly_div | newly_fell)
-        if not np.all(active):
+        if not active.all():
             S = np.where(active[:, None], Snew, self.frozen)
             self.y = tuple(S[:, i] for i in range(4))
-            if not np.any(active):
+            if not active.any():
                 self.log_state()
                 return True
         return False

@@ -1,8 +1,9 @@
 """The nonlinear plant between samples: the model's kernel, Coulomb friction, one RK4 step.
 
 The dynamics are :func:`invpend.model.dynamics_kernel` (eqs. (1)-(4) with (12)); the step is
-:func:`invpend.numerics.rk4_step`. Both work on Python floats for one run (several times faster
-than numpy on scalars) and on numpy arrays of shape (B,) for a batch, through :class:`Ops`.
+:func:`invpend.numerics.rk4_step`, bound once (:func:`~invpend.numerics.rk4_stepper`). Both work
+on Python floats for one run (several times faster than numpy on scalars) and on numpy arrays
+of shape (B,) for a batch, through :class:`Ops`.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import math
 import numpy as np
 
 from ..model import MassMatrixForm, dynamics_kernel
-from ..numerics import rk4_step
+from ..numerics import rk4_stepper
 from .options import Friction
 
 __all__ = ["Ops", "Plant"]
@@ -54,36 +55,70 @@ def _stick_slip_friction(fr: Friction, c: MassMatrixForm, ops: Ops, stuck: list)
 
     Inside the stick band a DOF's friction is whatever holds its acceleration at zero, up to the
     static level; beyond that level, or outside the band, it is the kinetic level against the
-    motion. ``stuck`` receives the (cart, pivot) sticking flags of the last evaluation.
+    motion. ``stuck`` receives the (cart, pivot) sticking flags of the last evaluation. Both
+    forms apply :func:`_karnopp_rule` where a DOF is in its band and the kinetic levels elsewhere.
     """
-    where, fabs, sign = ops.where, ops.fabs, ops.sign
+    rule = _karnopp_rule(fr)
+    Fc, Tc = fr.cart_coulomb, fr.pivot_coulomb
+    vx, vth = fr.stick_velocity
+    a11, a22 = c.a11, c.a22
+
+    def friction_scalar(xd, thd, r1, r2, a12):
+        if abs(xd) < vx or abs(thd) < vth:
+            F, T, stuck[0], stuck[1] = rule(xd, thd, r1, r2, a12, a11, a22)
+            return F, T
+        # both DOFs slide: the rule's kinetic levels
+        stuck[0] = stuck[1] = False
+        return Fc * ((xd > 0) - (xd < 0)), Tc * ((thd > 0) - (thd < 0))
+
+    def friction_batch(xd, thd, r1, r2, a12):
+        band = (np.abs(xd) < vx) | (np.abs(thd) < vth)
+        F, T = Fc * np.sign(xd), Tc * np.sign(thd)
+        cs, ps = np.zeros(band.shape, bool), np.zeros(band.shape, bool)
+        if band.any():
+            # the runs in a band (few at a time) by the rule on their floats
+            idx = np.flatnonzero(band)
+            columns = (a[idx].tolist() for a in (xd, thd, r1, r2, a12, a11, a22))
+            for i, args in zip(idx.tolist(), zip(*columns)):
+                F[i], T[i], cs[i], ps[i] = rule(*args)
+        stuck[:] = [cs, ps]
+        return F, T
+
+    return friction_scalar if ops.scalar else friction_batch
+
+
+def _karnopp_rule(fr: Friction):
+    """Karnopp's model of the two coupled DOFs for one run on floats.
+
+    ``rule(xd, thd, r1, r2, a12, a11, a22) -> (F_f, T_f, cart_stuck, pivot_stuck)`` with r1, r2
+    the right-hand sides without friction and a11, a12, a22 the mass matrix
+    (:func:`invpend.model.dynamics_kernel`). Two passes settle which DOFs stick: a DOF in its
+    band sticks if the force that holds it (with the other DOF held, or sliding at its current
+    level) is within its static level; otherwise it breaks away at the kinetic level against
+    that force. Outside both bands it gives the kinetic levels against the motion.
+    """
     Fc, Tc, Fs, Ts = fr.cart_coulomb, fr.pivot_coulomb, fr.cart_static, fr.pivot_static
     vx, vth = fr.stick_velocity
 
-    any_ = (lambda a: a) if ops.scalar else np.any
-
-    def friction(xd, thd, r1, r2, a12):
-        band_x, band_p = fabs(xd) < vx, fabs(thd) < vth
-        Fk, Tk = Fc * sign(xd), Tc * sign(thd)
-        if not (any_(band_x) or any_(band_p)):
-            # both DOFs slide: the iteration below would keep the kinetic levels unchanged
-            stuck[:] = [band_x, band_p]
-            return Fk, Tk
+    def rule(xd, thd, r1, r2, a12, a11, a22):
+        band_x, band_p = abs(xd) < vx, abs(thd) < vth
+        # the level against w is level * sign(w), sign(w) = (w > 0) - (w < 0) as numpy's for finite w
+        Fk, Tk = Fc * ((xd > 0) - (xd < 0)), Tc * ((thd > 0) - (thd < 0))
         cs = ps = False
         for _ in range(2):
-            Freq = where(band_p, r1, r1 - a12 * (r2 - Tk) / c.a22)
-            Treq = where(band_x, r2, r2 - a12 * (r1 - Fk) / c.a11)
-            cs = band_x & (fabs(Freq) <= Fs)
-            ps = band_p & (fabs(Treq) <= Ts)
-            Fk = where(band_x, where(cs, Fk, Fc * sign(Freq)), Fk)
-            Tk = where(band_p, where(ps, Tk, Tc * sign(Treq)), Tk)
+            Freq = r1 if band_p else r1 - a12 * (r2 - Tk) / a22
+            Treq = r2 if band_x else r2 - a12 * (r1 - Fk) / a11
+            cs = band_x and abs(Freq) <= Fs
+            ps = band_p and abs(Treq) <= Ts
+            if band_x and not cs:
+                Fk = Fc * ((Freq > 0) - (Freq < 0))
+            if band_p and not ps:
+                Tk = Tc * ((Treq > 0) - (Treq < 0))
             band_x, band_p = cs, ps
-        Freq = where(ps, r1, r1 - a12 * (r2 - Tk) / c.a22)
-        Treq = where(cs, r2, r2 - a12 * (r1 - Fk) / c.a11)
-        stuck[:] = [cs, ps]
-        return where(cs, Freq, Fk), where(ps, Treq, Tk)
+        return ((r1 if ps else r1 - a12 * (r2 - Tk) / a22) if cs else Fk,
+                (r2 if cs else r2 - a12 * (r1 - Fk) / a11) if ps else Tk, cs, ps)
 
-    return friction
+    return rule
 
 
 class Plant:
@@ -102,12 +137,21 @@ class Plant:
         else:
             self.friction = _stick_slip_friction(fr, self.c, ops, self.stuck)
 
+        self.stick_velocity = fr.stick_velocity
         self.derivative = dynamics_kernel(self.c, ops.sin, ops.cos, self.friction)
+        self.rk4 = rk4_stepper(4, 2)  # y' = derivative(y, F, T)
 
     def step(self, y, h, v, F, T):
         """One RK4 step of length h [s] with the voltage v, cart force F and torque T held."""
         G = self.c.G
-        return rk4_step(self.derivative, y, h, G * v + F if F else G * v, T)
+        return self.rk4(self.derivative, y, h, G * v + F if F else G * v, T)
+
+    def in_stick_band(self, y) -> bool:
+        """Whether a velocity of state y (of any run) is inside its stick band: else nothing sticks."""
+        vx, vth = self.stick_velocity
+        if self.ops.scalar:
+            return abs(y[2]) < vx or abs(y[3]) < vth
+        return bool((np.abs(y[2]) < vx).any() or (np.abs(y[3]) < vth).any())
 
     def stuck_now(self, y, v, F, T):
         """The (cart, pivot) sticking flags of Karnopp's model at state y (stick-slip only)."""
