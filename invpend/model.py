@@ -112,7 +112,6 @@ def dynamics_kernel(c: MassMatrixForm, sin=np.sin, cos=np.cos, friction=None):
         F = ``force`` [N], T = ``torque`` [N m]; the constants are bound once.
     """
     mL, a11, a22, mu, mLg, eps = c.mL, c.a11, c.a22, c.mu, c.mLg, c.eps
-    a11a22 = a11 * a22
 
     def f(y, force, torque):
         _, th, xd, thd = y
@@ -124,7 +123,7 @@ def dynamics_kernel(c: MassMatrixForm, sin=np.sin, cos=np.cos, friction=None):
             f_cart, f_pivot = friction(xd, thd, r1, r2, a12)
             r1 = r1 - f_cart
             r2 = r2 - f_pivot
-        inv = 1.0 / (a11a22 - a12 * a12)
+        inv = 1.0 / (a11 * a22 - a12 * a12)
         return xd, thd, (a22 * r1 - a12 * r2) * inv, (a11 * r2 - a12 * r1) * inv
 
     return f
