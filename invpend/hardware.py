@@ -49,8 +49,9 @@ class Quantizer:
 
     def code(self, value):
         """The integer code(s) for ``value`` (rounded to nearest, clipped to the range)."""
-        k = np.floor((np.asarray(value, dtype=float) - self.lo) / self.lsb + 0.5)
-        return np.clip(k, 0, self.levels - 1).astype(np.int64)
+        lo, lsb, top = self._scalar
+        k = np.floor((np.asarray(value, dtype=float) - lo) / lsb + 0.5)
+        return np.minimum(np.maximum(k, 0), top).astype(np.int64)  # np.clip, without its wrappers
 
     def value(self, code):
         """The value that code(s) stand for."""

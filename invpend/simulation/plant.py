@@ -35,7 +35,8 @@ class Ops:
             self.where = np.where
             self.sign = np.sign
             self.fabs = np.abs
-            self.clip = np.clip
+            # np.clip's numbers for non-zero bounds, without its Python wrappers
+            self.clip = lambda x, lo, hi: np.minimum(np.maximum(x, lo), hi)
 
 
 def _smooth_friction(fr: Friction, ops: Ops):
