@@ -138,7 +138,8 @@ def main():
     from invpend.rig import TRUE_PARAMS as q
     Kq = place_gains(*invpend.linear_model(q), invpend.paper.table2()[1].poles)
     t_rig, r_rig = timed(lambda: invpend.simulate(q, Kq, DT, T_END, X0, **virtual_rig_options()), repeat=3)
-    print(f"  virtual rig's loop (stick-slip)      {t_rig * 1e3:8.1f} ms   {t_rig / len(r_rig.t) * 1e6:.1f} us per sample")
+    per_sample = t_rig / len(r_rig.t) * 1e6
+    print(f"  virtual rig's loop (stick-slip)      {t_rig * 1e3:8.1f} ms   {per_sample:.1f} us per sample")
 
     # ---- sweep of 300
     rng = np.random.default_rng(0)

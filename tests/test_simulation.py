@@ -359,7 +359,8 @@ def test_stick_slip_forms_agree_bit_for_bit(plant):
     for a, b in [(cs1, csW), (ps1, psW), (many.stuck[0], csW), (many.stuck[1], psW)]:
         np.testing.assert_array_equal(a, b)
     # the grid covers every case: each pair of flags, and each DOF breaking away inside its band
-    assert {(bool(a), bool(b)) for a, b in zip(csW, psW)} == {(False, False), (False, True), (True, False), (True, True)}
+    assert {(bool(a), bool(b)) for a, b in zip(csW, psW)} == {(False, False), (False, True), (True, False),
+                                                               (True, True)}
     assert np.any((np.abs(grid[0]) < vx) & ~csW) and np.any((np.abs(grid[1]) < vth) & ~psW)
     # the flip: a cart at rest with the pivot sliding sticks while the net force that holds it
     # (coupled through the pivot's kinetic torque) is within the static level, and breaks away beyond
