@@ -114,7 +114,7 @@ def dynamics_kernel(c: MassMatrixForm, sin=np.sin, cos=np.cos, friction=None):
     mL, a11, a22, mu, mLg, eps = c.mL, c.a11, c.a22, c.mu, c.mLg, c.eps
 
     def f(y, force, torque):
-        th, xd, thd = y[1], y[2], y[3]
+        _, th, xd, thd = y
         s = sin(th)
         a12 = mL * cos(th)
         r1 = force - mu * xd + mL * thd * thd * s
