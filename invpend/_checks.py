@@ -54,15 +54,17 @@ def real_vector(name: str, value, n: int = 4):
     Accepts shape (n,), a row (1, n) or a column (n, 1) (python-control returns gains as a row);
     booleans, complex numbers and strings are refused, as by :func:`real`.
     """
-    text = " ".join(repr(value).split())[:100]
+    def text():  # built only for an error: a repr costs more than the checks
+        return " ".join(repr(value).split())[:100]
+
     try:
         arr = np.asarray(value)
         arr = arr.astype(float) if arr.dtype.kind == "O" else arr
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {n} finite real numbers, got {text}") from None
+        raise ValueError(f"{name} must be {n} finite real numbers, got {text()}") from None
     if arr.shape not in ((n,), (1, n), (n, 1)):
         raise ValueError(f"{name} must be {n} finite real numbers (shape ({n},), (1, {n}) or ({n}, 1)), "
                          f"got shape {arr.shape}")
     if arr.dtype.kind not in "iuf" or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be {n} finite real numbers, got {text}")
+        raise ValueError(f"{name} must be {n} finite real numbers, got {text()}")
     return arr.astype(float).reshape(n)

@@ -562,17 +562,29 @@ def test_controller_object_errors_name_controller(plant, K2):
 
 # ---------------------------------------------------------------- bad input: fast, bounded, named
 
-import time  # noqa: E402
-
 import invpend.simulation.loop as _loop  # noqa: E402
 
 
+@pytest.fixture
+def _no_loop(monkeypatch):
+    """The first sample of the loop replaced by a failure: a refusal must come from the checks made
+    before any sample is computed (so it is quick, with memory bounded by the checks, not the run)."""
+    def sample_started(*args, **kwargs):
+        raise AssertionError("the run was not refused before its first sample")
+
+    monkeypatch.setattr(_loop.Loop, "log_state", sample_started)
+
+
+@pytest.mark.usefixtures("_no_loop")
+def test_a_run_that_is_not_refused_fails_the_before_the_loop_check(plant, K2):
+    with pytest.raises(AssertionError, match="not refused before its first sample"):
+        _quick(lambda: simulate(plant[0], K2, DT, 1.0, [0, 0.05, 0, 0]))
+
+
 def _quick(call):
-    """Run ``call`` and return the error it raised, asserting it came in well under a second."""
-    t0 = time.perf_counter()
+    """Run ``call`` and return the error it raised (a ValueError or TypeError, before the loop)."""
     with pytest.raises((ValueError, TypeError)) as info:
         call()
-    assert time.perf_counter() - t0 < 0.5
     return str(info.value)
 
 
@@ -588,6 +600,7 @@ def _quick(call):
     (dict(seed=-1, noise=1e-3), "seed"),
     (dict(seed=True, noise=1e-3), "seed"),
 ])
+@pytest.mark.usefixtures("_no_loop")
 def test_oversized_or_malformed_runs_are_refused_at_once(plant, K2, kwargs, name):
     args = dict(dt=DT, t_end=1.0)
     opts = {k: v for k, v in kwargs.items() if k not in args}
@@ -646,13 +659,13 @@ def test_noise_in_blocks_gives_the_numbers_of_one_draw(plant, K2):
 
 
 def test_huge_gains_end_in_diverged(plant, K2):
-    t0 = time.perf_counter()
     r = simulate(plant[0], K2 * 1e20, DT, 5.0, [0, 0.05, 0, 0], fall_angle=None)
-    assert r.diverged and not r.fell and time.perf_counter() - t0 < 0.5
+    assert r.diverged and not r.fell and len(r.t) < 10  # stopped within a few samples, not after 5 s
     rb = simulate_batch(plant[0], np.stack([K2 * 1e20, K2]), DT, 1.0, [0, 0.05, 0, 0], fall_angle=None)
     assert rb[0].diverged and not rb[1].diverged
 
 
+@pytest.mark.usefixtures("_no_loop")
 def test_batch_refuses_an_empty_batch_and_string_periods(plant, K2):
     p = plant[0]
     assert _quick(lambda: simulate_batch([], K2, DT, 1.0, [0, 0.05, 0, 0])).startswith("the batch is empty")
