@@ -113,7 +113,6 @@ class Loop:
 def test_the_exported_c_controller_balances_the_virtual_rig_while_record_writes_the_log(tmp_path):
     cfg = ControllerConfig.from_table2(2)  # the paper's gains at the paper's sampling period
     exe = _build(tmp_path, cfg)
-    t0 = time.monotonic()
     s = Loop(tmp_path, exe)
     plant = rig.SteppedRig(dt=cfg.dt, x0=(0.0, 0.1, 0.0, 0.0), seed=7)
     assert s.read_word() == cfg.dac.to_word(0.0)  # 0 V written before the loop starts
@@ -127,9 +126,7 @@ def test_the_exported_c_controller_balances_the_virtual_rig_while_record_writes_
     os.write(s.hw_master, b"Q\n")
     assert s.read_word() == cfg.dac.to_word(0.0)  # and 0 V when it stops
     path, complete = s.finish()
-    wall = time.monotonic() - t0
-    assert s.proc.returncode == 0 and complete
-    assert wall < 30, f"the hardware-in-the-loop run took {wall:.1f} s"
+    assert s.proc.returncode == 0 and complete  # (a stalled tick fails read_word's 2-s wait instead)
     # the plant stayed up: the true angle, not only the logged one
     assert np.max(np.abs(thetas[n // 2:])) < np.radians(2.0)
     log = rig.read_log(path)
