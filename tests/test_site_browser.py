@@ -48,9 +48,9 @@ def built_site() -> list:
 
 
 @pytest.fixture(scope="module")
-def site(built_site):
-    require_browser()
-    pages = built_site
+def site(request):
+    require_browser()  # first: nothing is built for a test that will skip
+    pages = request.getfixturevalue("built_site")
     handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(SITE))
     handler.log_message = lambda *a: None
     port = free_port()
