@@ -661,6 +661,8 @@ def test_noise_in_blocks_gives_the_numbers_of_one_draw(plant, K2):
 def test_huge_gains_end_in_diverged(plant, K2):
     r = simulate(plant[0], K2 * 1e20, DT, 5.0, [0, 0.05, 0, 0], fall_angle=None)
     assert r.diverged and not r.fell and len(r.t) < 10  # stopped within a few samples, not after 5 s
+    with pytest.raises(AttributeError):  # a result is frozen (results are shared, e.g. by the registry)
+        r.diverged = False
     rb = simulate_batch(plant[0], np.stack([K2 * 1e20, K2]), DT, 1.0, [0, 0.05, 0, 0], fall_angle=None)
     assert rb[0].diverged and not rb[1].diverged
 

@@ -9,7 +9,7 @@ import numpy as np
 __all__ = ["SimulationResult"]
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class SimulationResult:
     """One run of the sampled-data loop.
 
