@@ -242,9 +242,12 @@ class Loop:
             return ((dt, u_new),)
         return ((self.frac * dt, hist[n_int + 1] if k >= n_int + 1 else self.zero), ((1 - self.frac) * dt, u_new))
 
-    def motor_voltage(self, vd, t_mid, xpos):
-        """The voltage reaching the motor from the D/A output vd: disturbance, saturation, dead zone, switch."""
-        return self._rail_switch(self._amplifier(vd, t_mid), xpos)
+    def motor_voltage(self, vd, t_mid, xpos, amplified=None):
+        """The voltage reaching the motor from the D/A output vd: disturbance, saturation, dead zone, switch.
+
+        ``amplified``: the amplifier's output for vd, when known (it does not depend on t_mid unless a
+        voltage disturbance is on)."""
+        return self._rail_switch(self._amplifier(vd, t_mid) if amplified is None else amplified, xpos)
 
     def _amplifier(self, vd, t_mid):
         """The D/A output vd through a voltage disturbance at t_mid, the saturation and the dead zone."""
@@ -264,10 +267,6 @@ class Loop:
             return vd
         ops = self.ops
         return ops.where(ops.fabs(xpos) >= self.rail, 0.0 * vd, vd)
-
-    def _voltage_at(self, vd, amplified, t, xpos):
-        """motor_voltage(vd, t, xpos), given the amplifier's output when it does not depend on t."""
-        return self._rail_switch(self._amplifier(vd, t) if amplified is None else amplified, xpos)
 
     def _external(self, t_mid):
         """The cart force and pivot torque of the pulses on at t_mid, summed as ``sum`` does (from 0)."""
@@ -289,13 +288,13 @@ class Loop:
             vv = va
             for _ in range(self.substeps):
                 if self.per_step:
-                    vv = self._voltage_at(ucur, va, t + 0.5 * h, y[0])
+                    vv = self.motor_voltage(ucur, t + 0.5 * h, y[0], va)
                 if self.has_fdist:
                     F, T = self._external(t + 0.5 * h)
                 y = plant.step(y, h, vv, F, T)
                 if plant.sticks and plant.in_stick_band(y):
                     # project onto sticking: a DOF held by static friction has zero velocity
-                    cs, ps = plant.stuck_now(y, self._voltage_at(ucur, va, t + h, y[0]), F, T)
+                    cs, ps = plant.stuck_now(y, self.motor_voltage(ucur, t + h, y[0], va), F, T)
                     y = (y[0], y[1], ops.where(cs, 0.0 * y[2], y[2]), ops.where(ps, 0.0 * y[3], y[3]))
                 if stop is not None:
                     y = self._end_stop(y, stop)
