@@ -9,6 +9,7 @@ Contents
 place_gains              pole placement (eqs. (38)-(40)), also for repeated poles
 closed_loop_poles        eigenvalues of A + B K, eq. (40)
 observer_gain            full-order observer gain L, eig(A - L C) = poles
+observability_matrix     [C; C A; ...; C A^(n-1)], the observability test of observer_gain
 discrete_observer_gain   the same for the sampled plant x[k+1] = Ad x[k] + Bd v[k]
 backward_difference_filter  the velocity estimate of section 6 as a discrete filter
 current_observer_system  the discrete current observer as a filter (y, v) -> x̂
@@ -50,6 +51,7 @@ __all__ = [
     "place_gains",
     "closed_loop_poles",
     "observer_gain",
+    "observability_matrix",
     "discrete_observer_gain",
     "backward_difference_filter",
     "lqr_gains",
@@ -376,19 +378,45 @@ def observer_gain(A, C, poles) -> np.ndarray:
     if C.shape[1] != n:
         raise ValueError(f"C must have {n} columns (one per state), got shape {C.shape}")
     p = _conjugate_closed(poles, n)
-    obs = ct.obsv(A, C)
+    obs = observability_matrix(A, C)
     if np.linalg.matrix_rank(obs) < n:
         raise ValueError(f"(A, C) must be observable; the observability matrix has rank "
                          f"{np.linalg.matrix_rank(obs)} < {n}")
     if C.shape[0] == 1:
         # place_gains gives v = K x with eig(A^T + C^T K); L = -K^T gives eig(A - L C)
         return -place_gains(A.T, C.T, p).reshape(n, 1)
+    # control.place(A, B, p) is place_poles(A, B, p, method="YT").gain_matrix on float copies of A, B;
+    # calling scipy directly spares importing python-control (and matplotlib with it) for one call
+    from scipy.signal import place_poles
+
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return np.asarray(ct.place(A.T, C.T, p), dtype=float).T
+            placed = place_poles(np.array(A.T, dtype=float), np.array(C.T, dtype=float), p, method="YT")
     except ValueError as exc:
         raise ValueError(f"poles could not be placed for this (A, C): {exc}") from None
+    return np.asarray(placed.gain_matrix, dtype=float).T
+
+
+def observability_matrix(A, C) -> np.ndarray:
+    """The observability matrix [C; C A; ...; C A^(n-1)] of (A, C), as ``control.obsv`` builds it.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+    C : ndarray, shape (p, n)
+
+    Returns
+    -------
+    ndarray, shape (n p, n)
+    """
+    A, C = np.asarray(A, dtype=float), np.atleast_2d(np.asarray(C, dtype=float))
+    n, rows = A.shape[0], C.shape[0]
+    obs = np.zeros((n * rows, n))
+    obs[:rows, :] = C
+    for k in range(1, n):
+        obs[k * rows:(k + 1) * rows, :] = np.dot(obs[(k - 1) * rows:k * rows, :], A)
+    return obs
 
 
 def discrete_observer_gain(A, C, poles, dt):

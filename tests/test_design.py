@@ -322,6 +322,27 @@ def test_observer_gain_places_eig_A_minus_LC():
     np.testing.assert_allclose(np.poly(A - L @ C2[:1]), np.poly([-10, -10, -12, -12]), rtol=1e-8)
 
 
+def test_observer_gain_with_two_outputs_is_python_control_place_bit_for_bit():
+    # observer_gain calls scipy's place_poles itself rather than control.place (which wraps it): same bits
+    rng = np.random.default_rng(11)
+    C2 = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0]])
+    for params in (paper.table1(), paper.table1().replace(eps=paper.table1().eps / 10)):
+        A, _ = linear_model(params)
+        Ad = sla.expm(A * paper.sampling_period())
+        for plant, poles in ((A, random_poles(rng, 4) * 5), (Ad, np.exp(random_poles(rng, 4) * 5 * 0.00366))):
+            expected = np.asarray(ct.place(plant.T, C2.T, poles), dtype=float).T
+            assert d.observer_gain(plant, C2, poles).tobytes() == expected.tobytes()
+
+
+def test_observability_matrix_is_python_control_obsv_bit_for_bit():
+    rng = np.random.default_rng(12)
+    for rows in (1, 2):
+        A, C = rng.normal(size=(4, 4)), rng.normal(size=(rows, 4))
+        assert d.observability_matrix(A, C).tobytes() == ct.obsv(A, C).tobytes()
+    A, _ = linear_model(paper.table1())
+    assert np.linalg.matrix_rank(d.observability_matrix(A, [[0.0, 0, 1, 0]])) < 4  # position never seen
+
+
 def test_observer_gain_rejects_unobservable_and_bad_poles():
     A, _ = linear_model(paper.table1())
     with pytest.raises(ValueError, match="observable"):
