@@ -10,6 +10,7 @@ place_gains              pole placement (eqs. (38)-(40)), also for repeated pole
 closed_loop_poles        eigenvalues of A + B K, eq. (40)
 observer_gain            full-order observer gain L, eig(A - L C) = poles
 observability_matrix     [C; C A; ...; C A^(n-1)], the observability test of observer_gain
+controllability_matrix   [B, A B, ..., A^(n-1) B]
 discrete_observer_gain   the same for the sampled plant x[k+1] = Ad x[k] + Bd v[k]
 backward_difference_filter  the velocity estimate of section 6 as a discrete filter
 current_observer_system  the discrete current observer as a filter (y, v) -> x̂
@@ -52,6 +53,7 @@ __all__ = [
     "closed_loop_poles",
     "observer_gain",
     "observability_matrix",
+    "controllability_matrix",
     "discrete_observer_gain",
     "backward_difference_filter",
     "lqr_gains",
@@ -396,6 +398,29 @@ def observer_gain(A, C, poles) -> np.ndarray:
     except ValueError as exc:
         raise ValueError(f"poles could not be placed for this (A, C): {exc}") from None
     return np.asarray(placed.gain_matrix, dtype=float).T
+
+
+def controllability_matrix(A, B) -> np.ndarray:
+    """The controllability matrix [B, A B, ..., A^(n-1) B] of (A, B), as ``control.ctrb`` builds it.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+    B : array_like, shape (n, m) or (n,)
+
+    Returns
+    -------
+    ndarray, shape (n, n m)
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    B = np.asarray(B, dtype=float).reshape(n, -1)
+    cols = B.shape[1]
+    ctrb = np.zeros((n, n * cols))
+    ctrb[:, :cols] = B
+    for k in range(1, n):
+        ctrb[:, k * cols:(k + 1) * cols] = np.dot(A, ctrb[:, (k - 1) * cols:k * cols])
+    return ctrb
 
 
 def observability_matrix(A, C) -> np.ndarray:

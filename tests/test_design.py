@@ -343,6 +343,16 @@ def test_observability_matrix_is_python_control_obsv_bit_for_bit():
     assert np.linalg.matrix_rank(d.observability_matrix(A, [[0.0, 0, 1, 0]])) < 4  # position never seen
 
 
+def test_controllability_matrix_is_python_control_ctrb_bit_for_bit():
+    rng = np.random.default_rng(13)
+    for cols in (1, 2):
+        A, B = rng.normal(size=(4, 4)), rng.normal(size=(4, cols))
+        assert d.controllability_matrix(A, B).tobytes() == ct.ctrb(A, B).tobytes()
+    for A, B in (linear_model(paper.table1()), paper.printed_matrices()):
+        assert d.controllability_matrix(A, np.ravel(B)).tobytes() == ct.ctrb(A, B).tobytes()
+    assert np.linalg.matrix_rank(d.controllability_matrix(np.diag([1.0, 2, 3, 4]), [1.0, 1, 1, 0])) == 3
+
+
 def test_observer_gain_rejects_unobservable_and_bad_poles():
     A, _ = linear_model(paper.table1())
     with pytest.raises(ValueError, match="observable"):
