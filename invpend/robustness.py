@@ -44,6 +44,7 @@ margins               the margins of any SISO loop L (e.g. the LQG loop of :mod:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import control as ct
@@ -70,11 +71,13 @@ _VELOCITY = ("exact", "difference")
 _N_GRID = 300  # frequencies of the sampled loop's response (1e-3 rad/s to Nyquist, log spaced)
 
 
+@functools.lru_cache(maxsize=None)
 def design_plant() -> PendulumParams:
     """The parameters of the reconstructed plant Table 2 was designed on (:func:`invpend.table2.design_plant`).
 
     Table 1 with J = mL²/3 and the pivot friction ε fitted to Table 2's printed gains: a
-    reconstruction, with the evidence and limits that :mod:`invpend.table2` documents.
+    reconstruction, with the evidence and limits that :mod:`invpend.table2` documents. Fitted once per
+    process (it reads only the printed tables; a PendulumParams is immutable).
     """
     from .table2 import design_plant as _design_plant
 

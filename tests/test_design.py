@@ -493,3 +493,11 @@ def test_hessenberg_ackermann_route_on_distinct_poles():
         K_ack = d._ackermann_hessenberg(A, B, d._conjugate_closed(poles, n))
         K_pl = -np.asarray(ct.place(A, B, poles)).ravel()
         np.testing.assert_allclose(K_ack, K_pl, rtol=1e-7, atol=1e-9 * np.abs(K_pl).max())
+
+
+def test_robustness_design_plant_is_fitted_once_and_is_table2s():
+    from invpend import robustness as rb, table2
+
+    first = rb.design_plant()
+    assert rb.design_plant() is first  # one fit per process
+    assert first == table2.design_plant().params
