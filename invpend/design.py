@@ -501,7 +501,8 @@ def backward_difference_filter(dt) -> ct.TransferFunction:
 def lqr_gains(A, B, Q, R) -> np.ndarray:
     """Linear-quadratic regulator in the paper's convention v = K x (beyond the paper).
 
-    Minimises ∫ (xᵀ Q x + R v²) dt with python-control's ``lqr`` (which returns K for u = -K x).
+    Minimises ∫ (xᵀ Q x + R v²) dt: python-control's ``lqr`` (which returns K for u = -K x), computed
+    by the SciPy calls it makes.
 
     Parameters
     ----------
@@ -533,9 +534,12 @@ def lqr_gains(A, B, Q, R) -> np.ndarray:
     R = _real_matrix("R", np.atleast_2d(R), (1, 1))
     if not R[0, 0] > 0:
         raise ValueError(f"R must be positive, got {R[0, 0]!r}")
+    # control.lqr (without slycot) is X = scipy's solve_continuous_are, K = R⁻¹ Bᵀ X, on float copies;
+    # calling scipy directly spares importing python-control (and matplotlib with it) for one equation
     try:
-        K, _, _ = ct.lqr(A, B, Q, R)
-    except Exception as exc:  # python-control raises ControlArgument / LinAlgError variants
+        X = sla.solve_continuous_are(A, B, Q, R)
+        K = np.linalg.solve(R, B.T @ X)
+    except (ValueError, np.linalg.LinAlgError) as exc:
         raise ValueError(f"no LQR solution for this (A, B, Q, R): {exc}") from None
     return _from_control(K)
 

@@ -400,6 +400,22 @@ def test_lqr_gains_paper_sign_convention_and_riccati():
     assert K[1] > 0  # like Table 2: positive tilt gain pushes the cart under the pendulum
 
 
+def test_lqr_gains_is_python_control_lqr_bit_for_bit():
+    # lqr_gains calls the SciPy Riccati solver itself rather than control.lqr (which wraps it): same bits
+    rng = np.random.default_rng(14)
+    plants = [linear_model(paper.table1()), linear_model(paper.table1().replace(J=paper.table1().m * 0.2**2 / 3))]
+    for A, B in plants:
+        for Q, R in ((np.diag([100.0, 400.0, 0.0, 0.0]), 0.01), (np.diag(rng.uniform(0.1, 10, 4)), 2.0)):
+            K_control, _, _ = ct.lqr(A, B, Q, R, method="scipy")
+            assert d.lqr_gains(A, B, Q, R).tobytes() == (-np.asarray(K_control, dtype=float).ravel()).tobytes()
+
+
+def test_lqr_gains_refuses_an_unstabilisable_pair():
+    A = np.diag([1.0, -1.0])  # the unstable mode is not driven
+    with pytest.raises(ValueError, match="no LQR solution"):
+        d.lqr_gains(A, [0.0, 1.0], np.eye(2), 1.0)
+
+
 def test_lqr_gains_bad_input():
     A, B = linear_model(paper.table1())
     with pytest.raises(ValueError, match="R must be positive"):
