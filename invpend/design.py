@@ -166,18 +166,22 @@ def _controller_hessenberg(A, b):
     return T, H, beta_signed
 
 
-def _controllability_margin(A, b):
-    """Smallest |subdiagonal| of the controller-Hessenberg form relative to ||A|| (0: uncontrollable)."""
-    T, H, beta = _controller_hessenberg(A, b)
+def _controllability_margin(A, b, form=None):
+    """Smallest |subdiagonal| of the controller-Hessenberg form relative to ||A|| (0: uncontrollable).
+
+    ``form``: (T, H, beta) of :func:`_controller_hessenberg` for (A, b) when already computed (the other
+    helpers below take it likewise).
+    """
+    T, H, beta = _controller_hessenberg(A, b) if form is None else form
     n = A.shape[0]
     scale = max(np.linalg.norm(A, 2), 1e-300)
     sub = [abs(beta) / max(np.linalg.norm(b), 1e-300)] + [abs(H[i + 1, i]) / scale for i in range(n - 1)]
     return min(sub)
 
 
-def _require_controllable(A, b) -> None:
+def _require_controllable(A, b, form=None) -> None:
     """ValueError unless (A, b) is controllable: :func:`_controllability_margin` at least 1e-10."""
-    margin = _controllability_margin(A, b)
+    margin = _controllability_margin(A, b, form)
     if margin < 1e-10:
         raise ValueError(f"(A, B) must be controllable; its controller-Hessenberg form has a relative "
                          f"subdiagonal of {margin:.2g} (numerically zero), so some mode cannot be moved")
@@ -198,17 +202,17 @@ def _pole_factors(poles):
     return factors
 
 
-def _scaled_hessenberg(A, b, poles):
+def _scaled_hessenberg(A, b, poles, form=None):
     """The controller-Hessenberg form, sigma, and H and the poles divided by sigma: the power of
     two just above max(||H||, |p|), so that phi(H / sigma) stays of order one whatever the size
     of the poles, and the scaling itself is exact (no rounding)."""
-    T, H, beta = _controller_hessenberg(A, b)
+    T, H, beta = _controller_hessenberg(A, b) if form is None else form
     top = max(np.linalg.norm(H, 2), float(np.max(np.abs(poles))))
     sigma = math.ldexp(1.0, math.frexp(top)[1]) if top > 0 else 1.0
     return T, H, beta, sigma, H / sigma, poles / sigma
 
 
-def _ackermann_hessenberg(A, b, poles):
+def _ackermann_hessenberg(A, b, poles, scaled=None):
     """Single-input pole placement (Ackermann's formula) in controller-Hessenberg coordinates.
 
     In the coordinates z = T^T x, with T orthogonal, the pair becomes (H, beta e1) with H upper
@@ -218,9 +222,10 @@ def _ackermann_hessenberg(A, b, poles):
     K_z = -e_n^T phi(H) / (beta prod h), phi(s) = prod (s - p_i), evaluated on H / sigma as a
     product of real linear and quadratic factors acting on a row vector, then scaled back:
     K_z = -sigma e_n^T phi(H / sigma) / (beta prod (h / sigma)). Back to x: K = K_z T^T.
-    Gains too large for a float come out infinite.
+    Gains too large for a float come out infinite. ``scaled``: :func:`_scaled_hessenberg` of (A, b, poles)
+    when already computed.
     """
-    T, H, beta, sigma, Hs, ps = _scaled_hessenberg(A, b, poles)
+    T, H, beta, sigma, Hs, ps = _scaled_hessenberg(A, b, poles) if scaled is None else scaled
     row = np.zeros(A.shape[0])
     row[-1] = 1.0
     for p, degree in _pole_factors(ps):
@@ -234,7 +239,7 @@ def _ackermann_hessenberg(A, b, poles):
         return Kz @ T.T
 
 
-def _gain_error_bound(A, b, poles):
+def _gain_error_bound(A, b, poles, scaled=None):
     """First-order bound on the relative error ||dK|| / ||K|| of :func:`_ackermann_hessenberg`.
 
     With F_j the real factors of phi(H) (H - p I, or H^2 - 2 Re p H + |p|^2 I for a pair), the
@@ -245,10 +250,10 @@ def _gain_error_bound(A, b, poles):
     sum_k prod_(i<=k) ||A|| / |h_(i+1,i)|, which is how far a perturbation of A of size
     eps ||A|| moves the gains of a nearly uncontrollable pair. Checked against exact rational
     Ackermann in the tests. Gains that come out zero (poles at the plant's own eigenvalues)
-    have no relative accuracy: the bound is then infinite.
+    have no relative accuracy: the bound is then infinite. ``scaled`` as for :func:`_ackermann_hessenberg`.
     """
     n = A.shape[0]
-    _, H, _, _, Hs, ps = _scaled_hessenberg(A, b, poles)
+    _, H, _, _, Hs, ps = _scaled_hessenberg(A, b, poles) if scaled is None else scaled
     eye = np.eye(n)
     factors = [(Hs - p.real * eye if deg == 1 else Hs @ Hs - 2.0 * p.real * Hs + abs(p) ** 2 * eye,
                 abs(p), deg) for p, deg in _pole_factors(ps)]
@@ -306,12 +311,14 @@ def place_gains(A, B, poles) -> np.ndarray:
     n = A.shape[0]
     B = _single_column("B", B, n)
     p = _conjugate_closed(poles, n)
-    _require_controllable(A, B)
-    K = _ackermann_hessenberg(A, B, p)
+    form = _controller_hessenberg(A, B)  # one reduction for the check, the gains and their error bound
+    _require_controllable(A, B, form)
+    scaled = _scaled_hessenberg(A, B, p, form)
+    K = _ackermann_hessenberg(A, B, p, scaled)
     if not np.all(np.isfinite(K)):
         raise ValueError(f"poles too far from the plant's scale: the gains overflow a float "
                          f"(largest |pole| {np.max(np.abs(p)):.3g})")
-    bound = _gain_error_bound(A, B, p)
+    bound = _gain_error_bound(A, B, p, scaled)
     if not bound <= GAIN_ERROR_LIMIT:
         raise ValueError(f"poles give gains too ill-conditioned for floating point: their relative "
                          f"error may reach {bound:.2g} (limit {GAIN_ERROR_LIMIT:g}); (A, B) is nearly "

@@ -134,6 +134,17 @@ def test_place_gains_agrees_with_python_control_sign_flipped():
         np.testing.assert_allclose(K, -np.asarray(ct.place(A, B, case.poles)).ravel(), rtol=1e-9)
 
 
+def test_place_gains_reduces_to_controller_hessenberg_form_once_with_the_same_bits(monkeypatch):
+    A, B = linear_model(paper.table1())
+    expected = {c.case: d._ackermann_hessenberg(A, B, d._conjugate_closed(c.poles, 4)) for c in paper.table2()}
+    reductions = []
+    reduce = d._controller_hessenberg
+    monkeypatch.setattr(d, "_controller_hessenberg", lambda *args: reductions.append(1) or reduce(*args))
+    for c in paper.table2():
+        assert d.place_gains(A, B, c.poles).tobytes() == expected[c.case].tobytes()
+    assert len(reductions) == len(paper.table2())  # one per call: the check, the gains and the bound share it
+
+
 def test_place_gains_k1_matches_closed_form_for_the_plant():
     """For the plant (21)-(22) the constant term of det(sI - A - B K) is k1 G m g L / Δ, so
     k1 = (p1 p2 p3 p4) Δ / (G m g L): an independent check on the real plant."""
