@@ -23,3 +23,29 @@ def pytest_configure(config):
 
     if not hasattr(nbval.kernel.start_new_kernel, "__wrapped__"):
         nbval.kernel.start_new_kernel = started_again_once(nbval.kernel.start_new_kernel)
+
+
+# The files that take tens of seconds each (a browser, a JupyterLab server or several notebook
+# kernels), longest first. pytest-xdist hands whole files to the workers in collection order
+# (--no-loadscope-reorder in pyproject.toml): these go first, the notebooks next and the many short
+# unit-test files last, so that both workers finish together instead of one waiting on the other.
+LONGEST_FILES = (
+    "tests/test_site_browser.py",
+    "tests/test_grader.py",
+    "tests/test_lab.py",
+    "tests/test_lab_browser.py",
+    "tests/test_replication.py",
+    "tests/test_exercises.py",
+    "tests/test_student.py",
+)
+
+
+def _scheduling_rank(item) -> tuple[int, int]:
+    path = item.nodeid.split("::", 1)[0]
+    if path in LONGEST_FILES:
+        return 0, LONGEST_FILES.index(path)
+    return (1 if path.startswith("notebooks/") else 2), 0
+
+
+def pytest_collection_modifyitems(config, items):
+    items.sort(key=_scheduling_rank)  # stable: the order within a file and within a group is kept

@@ -16,10 +16,12 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 SCREENSHOTS = REPO / "build" / "screenshots"
 EXECUTABLE = shutil.which("chromium") or "/usr/bin/chromium"
-# no background traffic (updates, sync, safe browsing): on a closed network it is refused anyway
+LOCAL_HOST = "127.0.0.1"
+# no background traffic (updates, sync, safe browsing): on a closed network it is refused anyway;
+# and no host but LOCAL_HOST resolves, so a page cannot load anything from another one
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--disable-dev-shm-usage"]
+         "--disable-dev-shm-usage", f"--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE {LOCAL_HOST}"]
 
 
 def free_port() -> int:
@@ -50,18 +52,19 @@ def browser():
             context.close()
 
 
-def block_other_hosts(context, allowed_host: str = "127.0.0.1") -> list[str]:
-    """Abort every request to a host other than ``allowed_host``; the list collects their URLs."""
+def block_other_hosts(context) -> list[str]:
+    """The URLs of the requests the context's pages make to a host other than LOCAL_HOST.
+
+    The browser resolves no other host (FLAGS), so none of them loads. The requests are listened
+    to, not routed: Playwright turns the HTTP cache off in a context with a route, and every page
+    would then fetch MathJax or JupyterLab's scripts again.
+    """
     outside = []
 
-    def route(r):
-        url = r.request.url
-        parts = urlsplit(url)
-        if parts.scheme in ("data", "blob", "about") or parts.hostname == allowed_host:
-            r.continue_()
-        else:
-            outside.append(url)
-            r.abort()
+    def seen(request):
+        parts = urlsplit(request.url)
+        if parts.scheme not in ("data", "blob", "about") and parts.hostname != LOCAL_HOST:
+            outside.append(request.url)
 
-    context.route("**/*", route)
+    context.on("request", seen)
     return outside

@@ -84,6 +84,19 @@ def test_raw_math_detector_flips():
     assert raw_math("k₁ = 12.3 V/m; costs $ 5 and 7 (no TeX)") == []
 
 
+def test_a_request_to_another_host_is_seen_and_never_loads():
+    require_browser()
+    with browser() as context:
+        outside = block_other_hosts(context)
+        page = context.new_page()
+        page.set_content('<img src="http://example.com/a.png"><img src="https://203.0.113.5/b.png">'
+                         '<img src="data:image/gif;base64,R0lGODlhAQABAAAAACw=">')
+        page.wait_for_function("Array.from(document.images).slice(0, 2).every(i => i.complete)")
+        widths = page.evaluate("Array.from(document.images).slice(0, 2).map(i => i.naturalWidth)")
+    assert outside == ["http://example.com/a.png", "https://203.0.113.5/b.png"]
+    assert widths == [0, 0]
+
+
 def test_every_page_of_the_site(site):
     base, pages = site
     shots = SCREENSHOTS / "site"
