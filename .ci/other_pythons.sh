@@ -9,8 +9,14 @@
 # (about ten times less CPU than pip here), bytecode compiled at install. The two test runs go side by side, one process each;
 # tests that execute notebooks and a few whose cost is tooling, not the package, are skipped
 # (.ci/other_pythons.py says which and why): the main run does all of them.
+#   .ci/other_pythons.sh [-- COMMAND ...]   COMMAND runs on the core that the first test run frees
 set -euo pipefail
 cd "$(dirname "$0")/.."
+then_cmd=()
+if [ $# -gt 0 ]; then
+    [ "$1" = "--" ] && [ $# -gt 1 ] || { echo "usage: .ci/other_pythons.sh [-- COMMAND ...]"; exit 2; }
+    shift; then_cmd=("$@")
+fi
 UV_VERSION=0.13.15
 SECONDS=0
 work=$(mktemp -d)
@@ -82,7 +88,8 @@ install() {  # label, X.Y, install arguments...: a fresh venv at $work/label
 install oldest "$OLDEST" --only-binary :all: -c "$work/lowest.txt" -e ".[test]"
 install newest "$NEWEST" -r "$work/pins.txt" -e ".[test]"
 
-# the two test runs side by side, one process each: the two cores stay busy to the end
+# the two test runs side by side, one process each: the two cores stay busy to the end. A command
+# given after "--" (CI gives the wheel smoke) runs when the first of the two ends, on its core.
 t1=$SECONDS
 labels=()
 for label in oldest newest; do
@@ -93,6 +100,12 @@ for label in oldest newest; do
           -p other_pythons -n 0 --disable-warnings -rs > "$work/$label.log" 2>&1
       echo $? > "$work/$label.rc"; echo $((SECONDS - s)) > "$work/$label.s" ) &
 done
+if [ ${#then_cmd[@]} -gt 0 ]; then
+    [ ${#labels[@]} -eq 0 ] || wait -n || true
+    t2=$SECONDS
+    rc=0; "${then_cmd[@]}" > "$work/then.log" 2>&1 || rc=$?
+    then_s=$((SECONDS - t2))
+fi
 wait
 for label in "${labels[@]}"; do
     echo "== $label: tests"
@@ -101,7 +114,13 @@ for label in "${labels[@]}"; do
     [ "$(cat "$work/$label.rc")" = 0 ] || failed+=("$label: tests failed")
     echo "   tests in $(cat "$work/$label.s")s"
 done
-echo "   both test runs in $((SECONDS - t1))s"
+if [ ${#then_cmd[@]} -gt 0 ]; then
+    echo "== then: ${then_cmd[*]}"
+    cat "$work/then.log"
+    [ "$rc" = 0 ] || failed+=("then: ${then_cmd[*]} failed")
+    echo "   then in ${then_s}s"
+fi
+echo "   side by side: $((SECONDS - t1))s (the two test runs and the command after them)"
 
 echo "== other Pythons: ${SECONDS}s in all"
 if [ ${#failed[@]} -gt 0 ]; then

@@ -4,12 +4,28 @@
 # replicate, export-controller, student-version and notebook 03 against the installed package.
 #   .ci/wheel_smoke.sh [REQUIREMENTS]   (default: the pins of environment.txt as constraints)
 # With REQUIREMENTS (e.g. binder/requirements.txt) the venv is built from that file alone.
+#   .ci/wheel_smoke.sh --install DIR [REQUIREMENTS], then .ci/wheel_smoke.sh --run DIR
+# do the same in two steps, the venv kept in the new folder DIR between them (CI installs first and
+# runs the smoke later, beside other tests).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
-WORK="$(mktemp -d)"; trap 'rm -rf "$WORK"' EXIT
+phase=both
+case "${1:-}" in
+  --install|--run)
+    [ $# -ge 2 ] || { echo "wheel smoke: $1 needs a folder"; exit 2; }
+    phase=${1#--}; WORK=$2; shift 2
+    if [ "$phase" = install ]; then
+      [ ! -e "$WORK" ] || { echo "wheel smoke: $WORK exists; --install wants a new folder"; exit 2; }
+      mkdir -p "$WORK"
+    else
+      [ -x "$WORK/venv/bin/python" ] || { echo "wheel smoke: no venv in $WORK (run --install first)"; exit 2; }
+    fi ;;
+  *) WORK="$(mktemp -d)"; trap 'rm -rf "$WORK"' EXIT ;;
+esac
 PY="$WORK/venv/bin/python"
-python3.11 -m venv "$WORK/venv"
 
+if [ "$phase" != run ]; then
+python3.11 -m venv "$WORK/venv"
 t_install=$SECONDS
 if [ $# -gt 0 ]; then
   # exactly what the file says, from the checkout's root (as repo2docker runs it)
@@ -21,6 +37,9 @@ else
   "$PY" -m pip install -q -c "$WORK/constraints.txt" "${wheel[0]}[lecturer,course]" 2> "$WORK/pip.log" || { cat "$WORK/pip.log"; exit 1; }
 fi
 echo "wheel smoke: install $((SECONDS - t_install)) s"
+fi
+[ "$phase" = run ] || echo $# > "$WORK/requirements_given"  # 1: built from REQUIREMENTS, not the wheel
+[ "$phase" != install ] || exit 0
 
 t_run=$SECONDS
 # a copy of the course notebooks, as a lecturer downloads them; nothing else of the checkout
@@ -29,7 +48,7 @@ cp -r "$ROOT/notebooks" "$WORK/course/notebooks"
 cd "$WORK/elsewhere"
 export PYTHONHASHSEED=0 OPENBLAS_NUM_THREADS=1
 unset PYTHONPATH
-"$PY" - "$ROOT" "$#" <<'PYEOF'
+"$PY" - "$ROOT" "$(cat "$WORK/requirements_given")" <<'PYEOF'
 import pathlib, sys
 import invpend
 where = pathlib.Path(invpend.__file__).resolve()
