@@ -6,6 +6,7 @@ because the course's linear algebra is on 4x4 to 10x10 matrices, where OpenBLAS 
 more than they give (scipy's expm was measured ~70x slower with them on a 2-core machine).
 """
 
+import collections
 import os
 
 os.environ.setdefault("PYTHONHASHSEED", "0")
@@ -27,8 +28,9 @@ def pytest_configure(config):
 
 # The files that take tens of seconds each (a browser, a JupyterLab server or several notebook
 # kernels), longest first. pytest-xdist hands whole files to the workers in collection order
-# (--no-loadscope-reorder in pyproject.toml): these go first, the notebooks next and the many short
-# unit-test files last, so that both workers finish together instead of one waiting on the other.
+# (--no-loadscope-reorder in pyproject.toml): these go first, then the notebooks, then the other
+# test files, each group with its files of most tests first (xdist's own order), so that the short
+# files come last and both workers finish together instead of one waiting on the other.
 LONGEST_FILES = (
     "tests/test_site_browser.py",
     "tests/test_grader.py",
@@ -40,12 +42,13 @@ LONGEST_FILES = (
 )
 
 
-def _scheduling_rank(item) -> tuple[int, int]:
-    path = item.nodeid.split("::", 1)[0]
-    if path in LONGEST_FILES:
-        return 0, LONGEST_FILES.index(path)
-    return (1 if path.startswith("notebooks/") else 2), 0
-
-
 def pytest_collection_modifyitems(config, items):
-    items.sort(key=_scheduling_rank)  # stable: the order within a file and within a group is kept
+    path = lambda item: item.nodeid.split("::", 1)[0]  # noqa: E731
+    count = collections.Counter(path(item) for item in items)
+
+    def rank(item) -> tuple[int, int]:
+        if path(item) in LONGEST_FILES:
+            return 0, LONGEST_FILES.index(path(item))
+        return (1 if path(item).startswith("notebooks/") else 2), -count[path(item)]
+
+    items.sort(key=rank)  # stable: the order within a file, and of files of equal rank, is kept
