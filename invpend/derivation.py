@@ -950,20 +950,31 @@ def structural_ratios(A, B) -> list:
         If A is not 4 x 4 or B does not have 4 entries.
     """
     A, B = _numeric_state_matrices(A, B)
-    As, Bs = state_matrices()
     Bcol = B.reshape(4, 1)
     out = []
-    for first, second in _RATIO_PAIRS:
-        exprs, values, labels = [], [], []
+    for (first, second), group in zip(_RATIO_PAIRS, _ratio_groups()):
+        values, labels = [], []
         for sign, num, den in (first, second):
             k = -1 if sign == "-" else 1
-            exprs.append(sp.factor(sp.cancel(k * _entry(As, Bs, num) / _entry(As, Bs, den))))
             values.append(float(k * _entry(A, Bcol, num) / _entry(A, Bcol, den)))
             labels.append(f"{sign}{num}/{den}")
-        if not is_zero(exprs[0] - exprs[1]):  # pragma: no cover - a property of (23)-(24)
-            raise AssertionError(f"{labels} do not give the same group: {exprs}")
-        out.append(RatioCheck(sp.sstr(exprs[0]), exprs[0], labels[0], labels[1], values[0], values[1]))
+        out.append(RatioCheck(sp.sstr(group), group, labels[0], labels[1], values[0], values[1]))
     return out
+
+
+@functools.lru_cache(maxsize=None)
+def _ratio_groups() -> tuple:
+    """The parameter group of each pair of :data:`_RATIO_PAIRS`, from the symbolic (23)-(24) (the same for any
+    numbers, so derived once), checked to be the same for both entries of the pair."""
+    As, Bs = state_matrices()
+    groups = []
+    for first, second in _RATIO_PAIRS:
+        exprs = [sp.factor(sp.cancel((-1 if sign == "-" else 1) * _entry(As, Bs, num) / _entry(As, Bs, den)))
+                 for sign, num, den in (first, second)]
+        if not is_zero(exprs[0] - exprs[1]):  # pragma: no cover - a property of (23)-(24)
+            raise AssertionError(f"{first} and {second} do not give the same group: {exprs}")
+        groups.append(exprs[0])
+    return tuple(groups)
 
 
 def implied_parameters(A, B, m: float, L: float, g: float = 9.8) -> dict:

@@ -169,6 +169,16 @@ def test_structural_ratios_are_consistent_for_any_model_from_23_24():
     assert r[1].first_value == pytest.approx((p.J + p.m * p.L**2) / (p.m * p.L), rel=1e-12)
 
 
+def test_structural_ratios_derive_the_symbolic_groups_once():
+    d._ratio_groups.cache_clear()
+    on_table1 = d.structural_ratios(*linear_model(paper.table1()))
+    on_print = d.structural_ratios(*paper.printed_matrices())
+    assert d._ratio_groups.cache_info().misses == 1  # the numbers change, the groups of (23)-(24) do not
+    assert [r.expression for r in on_print] == [r.expression for r in on_table1]
+    m, M, L = sp.symbols("m M L", positive=True)
+    assert sp.simplify(on_table1[0].expression - (m + M) / (m * L)) == 0
+
+
 def test_bad_input():
     with pytest.raises(ValueError, match="which"):
         d.state_matrices_function("typo")
