@@ -160,6 +160,73 @@ def test_case2_difference_boundary_simulated_vs_eigenvalues(plant, K2):
     assert sim == pytest.approx(lin, rel=0.02)
 
 
+def _boundary_simulating_every_period(params, K, lo, hi, t_end, x0, tol, n_grid=8, **options):
+    """The multisection of simulated_boundary, simulating every period of every round as one batch."""
+    def measure(r):
+        return 2.0 if r.stopped else 0.0
+
+    g_lo, g_hi = (measure(r) for r in simulate_batch(params, K, [lo, hi], t_end, x0, **options))
+    simulated = 0
+    while (hi - lo) / hi > tol:
+        grid = np.linspace(lo, hi, n_grid + 2)[1:-1]
+        gs = [g_lo, *(measure(r) for r in simulate_batch(params, K, grid, t_end, x0, **options)), g_hi]
+        simulated += len(grid)
+        pts = [lo, *grid, hi]
+        i = next(i for i in range(len(pts) - 1) if gs[i] < 1.0 <= gs[i + 1])
+        lo, hi, g_lo, g_hi = pts[i], pts[i + 1], gs[i], gs[i + 1]
+    return 0.5 * (lo + hi), simulated
+
+
+def test_simulated_boundary_skips_the_periods_above_the_first_unstable_one(plant, K2, monkeypatch):
+    import invpend.simulation.sweeps as sweeps
+
+    p = plant[0]
+    opts = dict(t_end=3.0, x0=(0, 0.05, 0, 0), tol=0.05, criterion="fell", max_step=0.01,
+                velocity="difference", delay=1.0)
+    ref, n_all = _boundary_simulating_every_period(p, K2, 0.02, 0.3, opts["t_end"], opts["x0"], opts["tol"],
+                                                   max_step=0.01, velocity="difference", delay=1.0)
+    periods = []
+
+    def counting(params, K, dt, *args, **kwargs):
+        periods.append(dt)
+        return simulate(params, K, dt, *args, **kwargs)
+
+    monkeypatch.setattr(sweeps, "simulate", counting)
+    got = simulated_boundary(p, K2, 0.02, 0.3, **opts)
+    assert repr(got) == repr(ref)
+    # fewer runs than simulating every period, and each round stops at its first unstable period
+    assert 0 < len(periods) < n_all
+    fell = [simulate(p, K2, h, opts["t_end"], opts["x0"], max_step=0.01, velocity="difference",
+                     delay=1.0).stopped for h in periods]
+    assert fell.count(True) <= math.ceil(math.log(0.28 / 0.3 / opts["tol"], 9)) + 1
+    for h, nxt, f in zip(periods, periods[1:], fell):
+        assert not f or nxt < h  # after an unstable period the next round starts below it
+
+
+def test_shared_discretisation_gives_the_numbers_of_a_fresh_one(plant, K2):
+    from invpend.simulation import linear
+
+    _, A, B = plant
+    kinds = [dict(velocity="difference", delay=0.5), dict(velocity="observer", delay=1.0),
+             dict(velocity="difference", delay_time=DT)]
+    first = [discrete_closed_loop(A, B, K2, 0.02, **kw)[0] for kw in kinds]
+    again = [discrete_closed_loop(A, B, K2, 0.02, **kw)[0] for kw in kinds]  # from the shared matrices
+    linear._shared_zoh.cache_clear()
+    linear._shared_observer.cache_clear()
+    fresh = [discrete_closed_loop(A, B, K2, 0.02, **kw)[0] for kw in kinds]
+    for a, b, c in zip(first, again, fresh):
+        assert a.tobytes() == b.tobytes() == c.tobytes()
+    # the key is the matrices' bits: one bit more in A is another plant
+    A1 = A.copy()
+    A1[2, 3] = np.nextafter(A1[2, 3], np.inf)
+    assert discrete_closed_loop(A1, B, K2, 0.02, velocity="difference", delay=0.5)[0].tobytes() != first[0].tobytes()
+    Phi, Gam = linear._shared_zoh(A.tobytes(), B.tobytes(), 0.02)
+    with pytest.raises(ValueError):
+        Phi[0, 0] = 0.0
+    with pytest.raises(ValueError):
+        linear._shared_observer(A.tobytes(), B.tobytes(), K2.tobytes(), 0.02, None)[2][0, 0] = 0.0
+
+
 def test_delay_moves_boundary_down(plant, K2):
     _, A, B = plant
     b0 = stability_boundary(A, B, K2, velocity="difference")

@@ -12,6 +12,7 @@ zoh                    :func:`invpend.numerics.zoh`
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -84,13 +85,37 @@ def _delay_split(d: float) -> tuple[int, float]:
     return n, (0.0 if f < 1e-12 else f)
 
 
+@functools.lru_cache(maxsize=4096)
+def _shared_zoh(a: bytes, b: bytes, dt: float):
+    """:func:`zoh` of the plant with A (4, 4) and B (4, 1) given by their bytes, as read-only arrays.
+
+    A scan over periods asks for the same exp(A Δt) for every gain set, velocity estimate and
+    delay it tries at that period; this computes each once (the same call, the same numbers).
+    """
+    Phi, Gam = zoh(np.frombuffer(a).reshape(4, 4), np.frombuffer(b).reshape(4, 1), dt)
+    Phi.flags.writeable = Gam.flags.writeable = False
+    return Phi, Gam
+
+
+@functools.lru_cache(maxsize=1024)
+def _shared_observer(a: bytes, b: bytes, k: bytes, dt: float, poles: bytes | None):
+    """:func:`observer_matrices` for A, B, K and the poles given by their bytes, as read-only arrays
+    (scans with and without a delay design the same observer at each period they share)."""
+    mats = observer_matrices(np.frombuffer(a).reshape(4, 4), np.frombuffer(b).reshape(4, 1), np.frombuffer(k), dt,
+                             None if poles is None else np.frombuffer(poles, dtype=complex))
+    for m in mats:
+        m.flags.writeable = False
+    return mats
+
+
 def _plant_with_delay(A, B, dt, f):
     """Φ(Δt) and the input matrices of the new (G0) and previous (G1) command, delay fraction f."""
-    Phi_full, Gam = zoh(A, B, dt)
+    a, b = A.tobytes(), B.tobytes()
+    Phi_full, Gam = _shared_zoh(a, b, dt)
     if f == 0.0:
         return Phi_full, Gam, np.zeros((4, 1))
-    Phi_a, Gam_a = zoh(A, B, f * dt)  # first part: old command
-    Phi_b, Gam_b = zoh(A, B, (1 - f) * dt)  # second part: new command
+    Phi_a, Gam_a = _shared_zoh(a, b, f * dt)  # first part: old command
+    Phi_b, Gam_b = _shared_zoh(a, b, (1 - f) * dt)  # second part: new command
     return Phi_full, Gam_b, Phi_b @ Gam_a
 
 
@@ -102,7 +127,8 @@ def _controller_blocks(A, B, K, dt, velocity, observer_poles):
     if velocity == "difference":
         Kp, Kv = K[:2], K[2:]
         return ((Kp + Kv / dt) @ C)[None, :], (-Kv / dt)[None, :], C.copy(), np.zeros((2, 2))
-    Ad, Bd, Lc = observer_matrices(A, B, K, dt, observer_poles)
+    poles = None if observer_poles is None else np.asarray(observer_poles, dtype=complex).tobytes()
+    Ad, Bd, Lc = _shared_observer(A.tobytes(), B.tobytes(), K.tobytes(), dt, poles)
     # x̂ = (I - Lc C) x̄ + Lc C x ; cmd = K x̂ ; x̄+ = (Ad + Bd K) x̂
     Hx, Hxi = Lc @ C, np.eye(4) - Lc @ C
     Acl = Ad + Bd @ K[None, :]

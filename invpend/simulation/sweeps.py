@@ -13,7 +13,7 @@ import numpy as np
 
 from .._checks import positive as _positive
 from .result import SimulationResult
-from .run import simulate_batch
+from .run import simulate, simulate_batch
 
 __all__ = ["growth_factor", "simulated_boundary", "period_sweep"]
 
@@ -37,13 +37,13 @@ def simulated_boundary(params, K, dt_lo, dt_hi, t_end=20.0, x0=(0.0, 1e-4, 0.0, 
                        n_grid=8, criterion="growth", **options) -> float:
     """The sampling period at which the simulated loop becomes unstable, by repeated multisection.
 
-    Each round simulates ``n_grid`` periods between the current bracket ends as one batch
-    (:func:`simulate_batch`), and keeps the first sub-interval where the run turns unstable;
-    rounds repeat until the bracket is narrower than ``tol`` relative. ``criterion="growth"``:
-    unstable when :func:`growth_factor` reaches 1 (use a small ``x0`` to see the linear
-    boundary); ``criterion="fell"``: unstable when the pendulum falls (or the state diverges)
-    within ``t_end``, the experimenter's "control was lost". With nonlinear elements the
-    transition need not be monotonic in the period; the first one found in the bracket is kept.
+    Each round places ``n_grid`` periods evenly between the current bracket ends, simulates them
+    in order up to the first unstable one and keeps the sub-interval that ends there; rounds
+    repeat until the bracket is narrower than ``tol`` relative. ``criterion="growth"``: unstable
+    when :func:`growth_factor` reaches 1 (use a small ``x0`` to see the linear boundary);
+    ``criterion="fell"``: unstable when the pendulum falls (or the state diverges) within
+    ``t_end``, the experimenter's "control was lost". With nonlinear elements the transition
+    need not be monotonic in the period; the first one found in the bracket is kept.
 
     Parameters
     ----------
@@ -89,14 +89,23 @@ def simulated_boundary(params, K, dt_lo, dt_hi, t_end=20.0, x0=(0.0, 1e-4, 0.0, 
                          f"{g_lo:.4g} and {g_hi:.4g})")
     while (hi - lo) / hi > tol:
         grid = np.linspace(lo, hi, int(n_grid) + 2)[1:-1]
-        g = [measure(r) for r in simulate_batch(params, K, grid, t_end, x0, **options)]
-        pts = [lo, *grid, hi]
-        gs = [g_lo, *g, g_hi]
-        for i in range(len(pts) - 1):
-            if gs[i] < 1.0 <= gs[i + 1]:
-                lo, hi, g_lo, g_hi = pts[i], pts[i + 1], gs[i], gs[i + 1]
-                break
+        lo, hi, g_lo, g_hi = _first_unstable(params, K, lo, grid, hi, g_lo, g_hi, measure, t_end, x0, options)
     return 0.5 * (lo + hi)
+
+
+def _first_unstable(params, K, lo, grid, hi, g_lo, g_hi, measure, t_end, x0, options):
+    """The sub-interval (lo, hi, g_lo, g_hi) of lo < grid < hi that ends at the first unstable period.
+
+    ``lo`` is stable (``g_lo`` < 1) and ``hi`` unstable (``g_hi`` >= 1). The grid's periods are
+    simulated in order, and none after the first unstable one: runs of different periods are
+    separate runs (in a batch as alone), so skipping those changes no number.
+    """
+    for h in grid:
+        g = measure(simulate(params, K, float(h), t_end, x0, **options))
+        if g >= 1.0:
+            return lo, h, g_lo, g
+        lo, g_lo = h, g
+    return lo, hi, g_lo, g_hi
 
 
 def period_sweep(params, K, dts, t_end=10.0, x0=(0.0, 0.05, 0.0, 0.0), **options) -> dict:
