@@ -683,8 +683,10 @@ def _swing_about_equilibrium(t, y):
         ok = np.abs(den) > 0
         if not np.any(ok):
             break
-        offset = float(np.median((pv[:-2] * pv[2:] - pv[1:-1] ** 2)[ok] / den[ok]))
-        crossings, offset, hw = swing_crossings(t, y, offset)
+        refined = float(np.median((pv[:-2] * pv[2:] - pv[1:-1] ** 2)[ok] / den[ok]))
+        if refined == offset:
+            break  # the same offset gives the same crossings and peaks again
+        crossings, offset, hw = swing_crossings(t, y, refined)
         pt, pv = swing_peaks(t, y, crossings, hw)
     return crossings, offset, pt, pv
 

@@ -146,6 +146,52 @@ def test_pendulum_noisy_quantised(seed):
     assert p.eps == pytest.approx(eps, rel=0.10)
 
 
+def _swing_about_equilibrium_every_round(t, y):
+    """The offset refinement of estimate_pendulum with both rounds always run."""
+    crossings, offset, hw = es.swing_crossings(t, y)
+    pt, pv = es.swing_peaks(t, y, crossings, hw)
+    for _ in range(2):
+        den = pv[:-2] + pv[2:] - 2 * pv[1:-1]
+        ok = np.abs(den) > 0
+        offset = float(np.median((pv[:-2] * pv[2:] - pv[1:-1] ** 2)[ok] / den[ok]))
+        crossings, offset, hw = es.swing_crossings(t, y, offset)
+        pt, pv = es.swing_peaks(t, y, crossings, hw)
+    return crossings, offset, pt, pv
+
+
+def test_swing_offset_refinement_stops_when_the_offset_repeats(monkeypatch):
+    from invpend import rig
+
+    calls = {}
+    swings = [c for _, c in rig.simulate_many("pendulum_swing", range(4))]
+    original = es.swing_crossings
+    for i, c in enumerate(swings):
+        ref = _swing_about_equilibrium_every_round(c["t"], c["theta"])
+        offsets = []
+
+        def counting(t, y, offset=None):
+            offsets.append(offset)
+            return original(t, y, offset)
+
+        monkeypatch.setattr(es, "swing_crossings", counting)
+        got = es._swing_about_equilibrium(c["t"], c["theta"])
+        monkeypatch.setattr(es, "swing_crossings", original)
+        for a, b in zip(got, ref):
+            assert np.asarray(a).tobytes() == np.asarray(b).tobytes()
+        calls[i] = len(offsets)
+        # a round is skipped only when its offset is the previous round's
+        assert len(offsets) == 3 or offsets[-1] == _refined_offset(c, offsets[-1])
+    assert 2 in calls.values()  # at least one of these swings repeats its offset
+
+
+def _refined_offset(c, offset):
+    crossings, offset, hw = es.swing_crossings(c["t"], c["theta"], offset)
+    _, pv = es.swing_peaks(c["t"], c["theta"], crossings, hw)
+    den = pv[:-2] + pv[2:] - 2 * pv[1:-1]
+    ok = np.abs(den) > 0
+    return float(np.median((pv[:-2] * pv[2:] - pv[1:-1] ** 2)[ok] / den[ok]))
+
+
 # ------------------------------------------------------------------ formulas
 def test_overshoot_zeta_inverse_pair():
     for z in (0.05, 0.21, 0.5, 0.9):

@@ -46,7 +46,7 @@ import numpy as np
 from .. import paper
 from .._checks import real_vector as _real_vector
 from ..model import MassMatrixForm, dynamics_kernel
-from ..numerics import rk4_step
+from ..numerics import rk4_step, rk4_stepper
 from ..hardware import Quantizer, dead_zone as _dead_zone, friction_force
 from ..params import PendulumParams
 from .logs import FORMAT_VERSION, LogFormatError, read_header, write_log
@@ -238,9 +238,9 @@ class _Vector:
         return np.clip(x, -end, end), xd
 
 
-def _rk4(f, y0, y1, h):
-    """One RK4 step of the two-component system (y0, y1)' = f(y0, y1), by :func:`invpend.numerics.rk4_step`."""
-    return rk4_step(lambda y: f(*y), (y0, y1), h)
+#: One RK4 step of a two-component system, ``_rk4_pair(f, (y0, y1), h)`` with ``f((y0, y1)) -> (y0', y1')``:
+#: :func:`invpend.numerics.rk4_step` bound once for the loops below, which take many steps.
+_rk4_pair = rk4_stepper(2)
 
 
 def _substeps(dt, max_step) -> int:
@@ -257,7 +257,8 @@ def _swing_path(rig: VirtualRig, flags, inputs, n_samples):
     s = rig.pivot_smoothing_rad_per_s
     ns = _Scalar
 
-    def f(phi, w):
+    def f(y):
+        phi, w = y
         torque = -mgl * ns.sin(phi) - eps * w
         if tc:
             torque -= ns.coulomb(w, tc, s)
@@ -271,7 +272,7 @@ def _swing_path(rig: VirtualRig, flags, inputs, n_samples):
     for k in range(n_samples):
         out_phi[k], out_w[k] = phi, w
         for _ in range(nsub):
-            phi, w = _rk4(f, phi, w, h)
+            phi, w = _rk4_pair(f, (phi, w), h)
     return out_phi, out_w
 
 
@@ -309,7 +310,8 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
         return ns.dead_zone(v, dz) if dz else v
 
     def make_rhs(v_held):
-        def f(x, xd):
+        def f(y):
+            x, xd = y
             v = servo(K1 * (r - x)) if (closed and not sampled) else v_held
             if ends:
                 cut = ((x >= xs) & (v > 0)) | ((x <= -xs) & (v < 0))
@@ -345,7 +347,7 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
             v_out[:, k] = v_const
             f = f_open
         for _ in range(nsub):
-            x, xd = _rk4(f, x, xd, h)
+            x, xd = _rk4_pair(f, (x, xd), h)
             if ends:
                 x, xd = ns.stop(x, xd, xe)
     return xs_out, xd_out, v_out
