@@ -333,11 +333,12 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
     else:
         x, xd = np.full(n_runs, x0), np.zeros(n_runs)
     f_open = None if closed else make_rhs(servo(v_const))
+    converters = (rig.adc, rig.dac) if quantize else (None, None)  # built once, not every sample
     for k in range(n_samples):
         xs_out[:, k], xd_out[:, k] = x, xd
         if closed and sampled:
-            v = _sampled_position_command(rig, K1, r, x + (noise_row[k] if n_runs == 1 else x_noise_m[:, k]),
-                                          quantize, n_runs == 1)
+            v = _sampled_position_command(rig.x_scale_m_per_V, *converters, K1, r,
+                                          x + (noise_row[k] if n_runs == 1 else x_noise_m[:, k]), n_runs == 1)
             v_out[:, k] = v
             f = make_rhs(servo(v))
         elif closed:
@@ -353,15 +354,15 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
     return xs_out, xd_out, v_out
 
 
-def _sampled_position_command(rig: VirtualRig, K1, r, measured, quantize, scalar):
+def _sampled_position_command(scale, adc, dac, K1, r, measured, scalar):
     """The sampled position loop's command v = K1 (r - x_measured), through the A/D and D/A
-    when ``quantize`` (a float for one run, ``scalar``, else an array)."""
-    scale = rig.x_scale_m_per_V
-    if quantize:
-        measured = float(rig.adc(measured / scale)) * scale if scalar else rig.adc(measured / scale) * scale
+    (the rig's converters, or None for none; ``scale`` [m/V] of the position sensor), a float
+    for one run (``scalar``), else an array."""
+    if adc is not None:
+        measured = float(adc(measured / scale)) * scale if scalar else adc(measured / scale) * scale
     v = K1 * (r - measured)
-    if quantize:
-        v = float(rig.dac(v)) if scalar else rig.dac(v)
+    if dac is not None:
+        v = float(dac(v)) if scalar else dac(v)
     return v
 
 
