@@ -332,7 +332,10 @@ class Loop:
     def _stop_batch(self, k, big, fall) -> bool:
         active = self.active
         Snew = np.stack(self.y, axis=1)
-        bad = ~np.isfinite(Snew).all(axis=1) | (np.abs(Snew).max(axis=1) > big)
+        absS = np.abs(Snew)
+        if active.all() and (absS <= big).all() and (fall is None or (absS[:, 1] <= fall).all()):
+            return False  # every run finite, within max_state and standing (nan fails <=): nothing to flag
+        bad = ~np.isfinite(Snew).all(axis=1) | (absS.max(axis=1) > big)
         newly_div = bad & active
         newly_fell = active & ~bad & (np.abs(Snew[:, 1]) > fall) if fall is not None else np.zeros(self.B, bool)
         if newly_div.any() or newly_fell.any():
