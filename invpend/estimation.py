@@ -519,6 +519,11 @@ def swing_crossings(t, theta, offset: float | None = None):
 def swing_peaks(t, theta, crossings, half_width: float):
     """The extremum between each pair of successive crossings (time, value), locally refined."""
     t, y = _signal(t, theta, "t", "theta")
+    return _peaks_between(t, y, crossings, half_width, _refine_extremum)
+
+
+def _peaks_between(t, y, crossings, half_width, refine):
+    """:func:`swing_peaks` on checked arrays, each peak located by ``refine(t, y, i, half_width)``."""
     out_t, out_v = [], []
     for a, b in zip(crossings[:-1], crossings[1:]):
         sel = np.flatnonzero((t > a) & (t < b))
@@ -527,7 +532,7 @@ def swing_peaks(t, theta, crossings, half_width: float):
         seg = y[sel]
         mid = np.mean(y[np.abs(t - a) < half_width]) if np.any(np.abs(t - a) < half_width) else 0.0
         i = sel[np.argmax(np.abs(seg - mid))]
-        tp, vp = _refine_extremum(t, y, int(i), half_width)
+        tp, vp = refine(t, y, int(i), half_width)
         out_t.append(tp)
         out_v.append(vp)
     return np.array(out_t), np.array(out_v)
@@ -673,9 +678,18 @@ def _swing_about_equilibrium(t, y):
 
     The equilibrium c makes successive extrema a geometric sequence about it:
     (P1 - c)² = (P0 - c)(P2 - c)  =>  c = (P0 P2 - P1²)/(P0 + P2 - 2 P1).
+    ``t`` and ``y`` are checked arrays. A peak depends on the offset only through its sample and
+    window, which the rounds mostly share: each (sample, window) is refined once.
     """
+    refined = {}
+
+    def refine(t, y, i, half_width):
+        if (i, half_width) not in refined:
+            refined[i, half_width] = _refine_extremum(t, y, i, half_width)
+        return refined[i, half_width]
+
     crossings, offset, hw = swing_crossings(t, y)
-    pt, pv = swing_peaks(t, y, crossings, hw)
+    pt, pv = _peaks_between(t, y, crossings, hw, refine)
     for _ in range(2):
         if pv.size < 3:
             break
@@ -683,11 +697,11 @@ def _swing_about_equilibrium(t, y):
         ok = np.abs(den) > 0
         if not np.any(ok):
             break
-        refined = float(np.median((pv[:-2] * pv[2:] - pv[1:-1] ** 2)[ok] / den[ok]))
-        if refined == offset:
+        new_offset = float(np.median((pv[:-2] * pv[2:] - pv[1:-1] ** 2)[ok] / den[ok]))
+        if new_offset == offset:
             break  # the same offset gives the same crossings and peaks again
-        crossings, offset, hw = swing_crossings(t, y, refined)
-        pt, pv = swing_peaks(t, y, crossings, hw)
+        crossings, offset, hw = swing_crossings(t, y, new_offset)
+        pt, pv = _peaks_between(t, y, crossings, hw, refine)
     return crossings, offset, pt, pv
 
 

@@ -159,12 +159,12 @@ def _swing_about_equilibrium_every_round(t, y):
     return crossings, offset, pt, pv
 
 
-def test_swing_offset_refinement_stops_when_the_offset_repeats(monkeypatch):
+def test_swing_offset_refinement_stops_when_the_offset_repeats_and_refines_each_peak_once(monkeypatch):
     from invpend import rig
 
     calls = {}
     swings = [c for _, c in rig.simulate_many("pendulum_swing", range(4))]
-    original = es.swing_crossings
+    original, original_peak = es.swing_crossings, es._refine_extremum
     for i, c in enumerate(swings):
         ref = _swing_about_equilibrium_every_round(c["t"], c["theta"])
         offsets = []
@@ -173,11 +173,20 @@ def test_swing_offset_refinement_stops_when_the_offset_repeats(monkeypatch):
             offsets.append(offset)
             return original(t, y, offset)
 
+        refined = []
+
+        def counting_peaks(t, y, i, half_width, degree=6):
+            refined.append((i, half_width))
+            return original_peak(t, y, i, half_width, degree)
+
         monkeypatch.setattr(es, "swing_crossings", counting)
+        monkeypatch.setattr(es, "_refine_extremum", counting_peaks)
         got = es._swing_about_equilibrium(c["t"], c["theta"])
         monkeypatch.setattr(es, "swing_crossings", original)
+        monkeypatch.setattr(es, "_refine_extremum", original_peak)
         for a, b in zip(got, ref):
             assert np.asarray(a).tobytes() == np.asarray(b).tobytes()
+        assert len(refined) == len(set(refined))  # no peak refined twice for the same sample and window
         calls[i] = len(offsets)
         # a round is skipped only when its offset is the previous round's
         assert len(offsets) == 3 or offsets[-1] == _refined_offset(c, offsets[-1])
