@@ -255,13 +255,13 @@ def _swing_path(rig: VirtualRig, flags, inputs, n_samples):
     inertia, mgl, eps = p.inertia_pivot, p.m * p.g * p.L, p.eps
     tc = rig.pivot_coulomb_Nm if flags["friction"] else 0.0
     s = rig.pivot_smoothing_rad_per_s
-    ns = _Scalar
+    sin, coulomb = _Scalar.sin, _Scalar.coulomb  # looked up once: f runs four times per RK4 step
 
     def f(y):
         phi, w = y
-        torque = -mgl * ns.sin(phi) - eps * w
+        torque = -mgl * sin(phi) - eps * w
         if tc:
-            torque -= ns.coulomb(w, tc, s)
+            torque -= coulomb(w, tc, s)
         return w, torque / inertia
 
     nsub = _substeps(rig.sampling_period_s, rig.max_step_s)
