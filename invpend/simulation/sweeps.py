@@ -57,7 +57,7 @@ def simulated_boundary(params, K, dt_lo, dt_hi, t_end=20.0, x0=(0.0, 1e-4, 0.0, 
     tol : float
         Relative width of the final bracket.
     n_grid : int
-        Periods simulated per round.
+        Periods placed per round (simulated up to the first unstable one).
     criterion : {"growth", "fell"}
     **options
         Options of :func:`simulate`.
