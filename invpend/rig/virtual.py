@@ -46,7 +46,7 @@ import numpy as np
 from .. import paper
 from .._checks import real_vector as _real_vector
 from ..model import MassMatrixForm, dynamics_kernel
-from ..numerics import rk4_step
+from ..numerics import rk4_step, rk4_stepper
 from ..hardware import Quantizer, dead_zone as _dead_zone, friction_force
 from ..params import PendulumParams
 from .logs import FORMAT_VERSION, LogFormatError, read_header, write_log
@@ -238,9 +238,9 @@ class _Vector:
         return np.clip(x, -end, end), xd
 
 
-def _rk4(f, y0, y1, h):
-    """One RK4 step of the two-component system (y0, y1)' = f(y0, y1), by :func:`invpend.numerics.rk4_step`."""
-    return rk4_step(lambda y: f(*y), (y0, y1), h)
+#: One RK4 step of a two-component system, ``_rk4_pair(f, (y0, y1), h)`` with ``f((y0, y1)) -> (y0', y1')``:
+#: :func:`invpend.numerics.rk4_step` bound once for the loops below, which take many steps.
+_rk4_pair = rk4_stepper(2)
 
 
 def _substeps(dt, max_step) -> int:
@@ -255,12 +255,13 @@ def _swing_path(rig: VirtualRig, flags, inputs, n_samples):
     inertia, mgl, eps = p.inertia_pivot, p.m * p.g * p.L, p.eps
     tc = rig.pivot_coulomb_Nm if flags["friction"] else 0.0
     s = rig.pivot_smoothing_rad_per_s
-    ns = _Scalar
+    sin, coulomb = _Scalar.sin, _Scalar.coulomb  # looked up once: f runs four times per RK4 step
 
-    def f(phi, w):
-        torque = -mgl * ns.sin(phi) - eps * w
+    def f(y):
+        phi, w = y
+        torque = -mgl * sin(phi) - eps * w
         if tc:
-            torque -= ns.coulomb(w, tc, s)
+            torque -= coulomb(w, tc, s)
         return w, torque / inertia
 
     nsub = _substeps(rig.sampling_period_s, rig.max_step_s)
@@ -271,7 +272,7 @@ def _swing_path(rig: VirtualRig, flags, inputs, n_samples):
     for k in range(n_samples):
         out_phi[k], out_w[k] = phi, w
         for _ in range(nsub):
-            phi, w = _rk4(f, phi, w, h)
+            phi, w = _rk4_pair(f, (phi, w), h)
     return out_phi, out_w
 
 
@@ -309,7 +310,8 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
         return ns.dead_zone(v, dz) if dz else v
 
     def make_rhs(v_held):
-        def f(x, xd):
+        def f(y):
+            x, xd = y
             v = servo(K1 * (r - x)) if (closed and not sampled) else v_held
             if ends:
                 cut = ((x >= xs) & (v > 0)) | ((x <= -xs) & (v < 0))
@@ -331,11 +333,12 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
     else:
         x, xd = np.full(n_runs, x0), np.zeros(n_runs)
     f_open = None if closed else make_rhs(servo(v_const))
+    converters = (rig.adc, rig.dac) if quantize else (None, None)  # built once, not every sample
     for k in range(n_samples):
         xs_out[:, k], xd_out[:, k] = x, xd
         if closed and sampled:
-            v = _sampled_position_command(rig, K1, r, x + (noise_row[k] if n_runs == 1 else x_noise_m[:, k]),
-                                          quantize, n_runs == 1)
+            v = _sampled_position_command(rig.x_scale_m_per_V, *converters, K1, r,
+                                          x + (noise_row[k] if n_runs == 1 else x_noise_m[:, k]), n_runs == 1)
             v_out[:, k] = v
             f = make_rhs(servo(v))
         elif closed:
@@ -345,21 +348,21 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
             v_out[:, k] = v_const
             f = f_open
         for _ in range(nsub):
-            x, xd = _rk4(f, x, xd, h)
+            x, xd = _rk4_pair(f, (x, xd), h)
             if ends:
                 x, xd = ns.stop(x, xd, xe)
     return xs_out, xd_out, v_out
 
 
-def _sampled_position_command(rig: VirtualRig, K1, r, measured, quantize, scalar):
+def _sampled_position_command(scale, adc, dac, K1, r, measured, scalar):
     """The sampled position loop's command v = K1 (r - x_measured), through the A/D and D/A
-    when ``quantize`` (a float for one run, ``scalar``, else an array)."""
-    scale = rig.x_scale_m_per_V
-    if quantize:
-        measured = float(rig.adc(measured / scale)) * scale if scalar else rig.adc(measured / scale) * scale
+    (the rig's converters, or None for none; ``scale`` [m/V] of the position sensor), a float
+    for one run (``scalar``), else an array."""
+    if adc is not None:
+        measured = float(adc(measured / scale)) * scale if scalar else adc(measured / scale) * scale
     v = K1 * (r - measured)
-    if quantize:
-        v = float(rig.dac(v)) if scalar else rig.dac(v)
+    if dac is not None:
+        v = float(dac(v)) if scalar else dac(v)
     return v
 
 
