@@ -170,7 +170,7 @@ def _controllability_margin(A, b, form=None):
     """Smallest |subdiagonal| of the controller-Hessenberg form relative to ||A|| (0: uncontrollable).
 
     ``form``: (T, H, beta) of :func:`_controller_hessenberg` for (A, b) when already computed (the other
-    helpers below take it likewise).
+    functions below take it likewise).
     """
     T, H, beta = _controller_hessenberg(A, b) if form is None else form
     n = A.shape[0]
