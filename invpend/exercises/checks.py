@@ -10,9 +10,13 @@ shape asked for, the index of the worst entry, and the names of symbols (never a
 from __future__ import annotations
 
 import numbers
+import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
-import sympy as sp
+
+if TYPE_CHECKING:
+    import sympy as sp
 
 __all__ = ["NOT_ANSWERED", "compare_numeric", "compare_array", "compare_symbolic", "compare_choice", "is_unanswered"]
 
@@ -66,7 +70,8 @@ def _as_number_array(answer):
         return None, f"a number is asked, got the truth value {bool(answer)}"
     if isinstance(answer, str):
         return None, f"a number is asked, got the text {answer[:40]!r}"
-    if isinstance(answer, sp.Basic):
+    sympy = sys.modules.get("sympy")  # a SymPy object exists only where SymPy is loaded: not imported for it
+    if sympy is not None and isinstance(answer, sympy.Basic):
         if answer.free_symbols:
             return None, "a number is asked, got a SymPy expression with symbols " + ", ".join(sorted(map(str, answer.free_symbols)))
         try:
@@ -167,6 +172,8 @@ def _rename(answer: sp.Basic, expected: sp.Basic) -> sp.Basic:
 
 
 def _same(a: sp.Basic, e: sp.Basic) -> bool:
+    import sympy as sp
+
     diff = a - e
     try:
         if sp.simplify(diff) == 0:
@@ -196,6 +203,8 @@ def compare_symbolic(answer, expected):
         return False, "got None: a SymPy expression is asked"
     if isinstance(answer, (bool, np.bool_)):
         return False, "a SymPy expression is asked, got a truth value"
+    import sympy as sp
+
     try:
         a = sp.sympify(answer)
     except (sp.SympifyError, TypeError, SyntaxError) as exc:
