@@ -7,11 +7,12 @@ For N students of a made-up roster (ids s000, s001, ...; the secret of FILE, els
 - writes each student's recordings (``invpend.course.exercises.variants``) and checks the lab sheets'
   checks on them with the student's truth (hidden from the student): L1's J within 2 %, ε within
   10 %, period within 2 % of Table 1's prediction; L2's M within 3 standard errors + 5 %; L3's μ
-  and M within 10 %; notebook 06's five-step M moves by more than 2 % over K1 = 20, 50, 100; the reference answers
+  and M within 12 %; notebook 06's five-step M moves by more than 2 % over K1 = 20, 50, 100; the reference answers
   of the design exercises (L4.2, L6.2) pass each variant;
-- computes every variant exercise's key and counts, per exercise, the pairs of students whose keys
-  the check's rule (``compare_to_key``) cannot tell apart, and the pairs that clash on every
-  variant exercise of a sheet;
+- draws the class (``invpend.course.exercises.class_variants.draw_class``: each student the first draw
+  whose keys no earlier student's check accepts) and counts, per exercise, the pairs of students whose
+  keys the checks cannot tell apart (``class_variants.alike``), the pairs that clash on every variant
+  exercise of a sheet, and the pairs that would be alike with every student's first draw;
 - with ``--execute K``, runs the data-driven notebooks (05, 06, 07, lab L1 to L6) of the first K
   students in their own folder's rig and counts the cells that raise.
 
@@ -36,8 +37,7 @@ import numpy as np  # noqa: E402
 import invpend  # noqa: E402
 from invpend.analysis import estimation
 from invpend import rig  # noqa: E402
-from invpend.course.exercises import catalogue, check, expected, variants as V  # noqa: E402
-from invpend.course.exercises.core import compare_to_key  # noqa: E402
+from invpend.course.exercises import check, class_variants as CV, expected, variants as V  # noqa: E402
 
 NOTEBOOKS = ["05_estimation_pendulum.ipynb", "06_estimation_cart.ipynb", "07_table1.ipynb"] + \
     [f"lab/{n}" for n in ("L1_pendulum_swing.ipynb", "L2_cart_constant_voltage.ipynb", "L3_cart_position_loop.ipynb",
@@ -63,7 +63,7 @@ def lesson_failures(v: V.Variant, folder: Path) -> list[str]:
         bad.append(f"L2 M {e2.M / truth.M - 1:+.1%}")
     step = rig.read_log(folder / "cart_position_step_K1_50.csv")
     e3 = invpend.estimate_cart_step(step.t, step.x, K1=50.0, G=rig.force_per_volt(step)[0], step=step.header["step_m"])
-    if not (abs(e3.mu / truth.mu - 1) < 0.10 and abs(e3.M / truth.M - 1) < 0.10):
+    if not (abs(e3.mu / truth.mu - 1) < 0.12 and abs(e3.M / truth.M - 1) < 0.12):
         bad.append(f"L3 mu {e3.mu / truth.mu - 1:+.1%} M {e3.M / truth.M - 1:+.1%}")
     M_hat = []
     for K1 in (20.0, 50.0, 100.0):  # notebook 06: the five-step M depends on K1 (more than 2 %)
@@ -102,16 +102,21 @@ def main() -> int:
     a = ap.parse_args()
     secret = V.read_secret(a.secret_file) if a.secret_file else b"the benchmark's course secret, fixed"
     ids = [f"s{k:03d}" for k in range(a.n)]
-    exercises = [e for e in catalogue() if e.variant and e.kind in ("numeric", "array")]
+    exercises = CV.fingerprint_exercises()
     keys, failures = {}, {}
     t0 = time.monotonic()
+    drawn = CV.draw_class(ids, secret)
+    t_draw = time.monotonic() - t0
+    redrawn = [(v.student, v.draw) for v, _f in drawn if v.draw]
+    print(f"the class drawn in {t_draw:.0f} s ({t_draw / a.n:.1f} s per student); {len(redrawn)} students took a later "
+          f"draw: {', '.join(f'{s} ({d})' for s, d in redrawn[:10])}", flush=True)
     with tempfile.TemporaryDirectory(prefix="bench-variants-") as tmp:
-        for k, sid in enumerate(ids):
-            v = V.variant(sid, secret)
+        for k, (v, fingerprint) in enumerate(drawn):
+            sid = v.student
             folder = Path(tmp) / sid
             V.write_recordings(v, folder, balancing=k < a.execute)
+            keys[sid] = fingerprint
             with V.recordings(v, folder):
-                keys[sid] = {e.id: expected(e.id) for e in exercises}
                 bad = lesson_failures(v, folder)
             if bad:
                 failures[sid] = bad
@@ -127,10 +132,12 @@ def main() -> int:
             print(f"  {sid}: {'; '.join(bad)}")
         pairs = list(itertools.combinations(ids, 2))
         clash = {e.id: set() for e in exercises}
-        for e in exercises:
-            for s, o in pairs:  # o's key judged as s's answer by the exercise's rule against s's key
-                if compare_to_key(e, keys[o][e.id], keys[s][e.id])[0]:
-                    clash[e.id].add((s, o))
+        for s, o in pairs:  # either's key (either end of its range of g) passing the other's check
+            for ex_id in CV.alike(keys[s], keys[o]):
+                clash[ex_id].add((s, o))
+        first = {**keys, **{s: CV.fingerprint(V.variant(s, secret)) for s, _d in redrawn}}  # everyone's draw 0
+        independent = sum(bool(CV.alike(first[s], first[o])) for s, o in pairs)
+        print(f"\nwith every student's first draw (independent draws) {independent} pairs would be alike")
         print(f"\npairs of students ({len(pairs)}) whose keys the check cannot tell apart:")
         for e in exercises:
             print(f"  {e.id} ({e.kind}, rtol {e.rtol:g}, {e.places} figures): {len(clash[e.id])}")

@@ -360,8 +360,9 @@ def test_g_from_9_80_to_9_81_is_accepted_where_the_statement_gives_none():
         assert check("05.1", es.inertia_from_period(1.05, p.m, p.L, g)).ok, g
     assert not check("05.1", es.inertia_from_period(1.05, p.m, p.L, 9.90)).ok
     assert not check("05.1", es.inertia_from_period(1.05, p.m, p.L, 9.70)).ok
-    for ex_id in ("05.3", "07.2", "17.1", "17.2", "L1.1"):
+    for ex_id in ("05.3", "07.2", "17.1", "17.2"):
         assert get(ex_id).gs == (9.80, 9.81), ex_id
+    assert get("L1.1").gs == ()  # the sheet names Table 1's g: a student's rig is told from a classmate's to 1e-6
 
 
 def test_the_printed_period_formula_slip_is_named():

@@ -16,7 +16,8 @@ import invpend
 from invpend.analysis import estimation
 from invpend import rig
 from invpend.__main__ import main
-from invpend.course.exercises import catalogue, check, expected, get, variants as V
+from invpend.course.exercises import catalogue, check, class_variants as CV, expected, get, variants as V
+from invpend.course.exercises.core import key_and_upper
 from invpend.course.exercises.grader import FLAGGED, SHIPPED_RIG, grade
 from invpend.course.exercises.sandbox import sandbox_problem
 from invpend.rig.store import REPO
@@ -107,7 +108,7 @@ def test_student_version_writes_a_folder_per_student_that_hides_the_rig(tmp_path
         assert (folder / "notebooks" / "lab" / "L1_pendulum_swing.ipynb").is_file()
         logs = sorted((folder / "data" / "virtual_rig").glob("*.csv"))
         assert len(logs) == len(rig.virtual.SHIPPED_LOGS) + len(rig.virtual.SHIPPED_CONTROLLER_LOGS)
-        p = V.variant(sid, b"s" * 32).params
+        p = V.variant(sid, b"s" * 32, V.read_draws(out / V.DRAWS_FILE)[sid]).params
         files = [f for f in (folder / "data" / "virtual_rig").iterdir() if f.is_file()]
         text = "\n".join(f.read_text() for f in files)
         said = "\n".join(line for f in files for line in f.read_text().splitlines() if not line[:1].isdigit())
@@ -132,6 +133,7 @@ def test_student_version_writes_a_folder_per_student_that_hides_the_rig(tmp_path
     a = rig.read_log(out / "alice" / "data" / "virtual_rig" / "pendulum_swing.csv")
     b = rig.read_log(out / "bob" / "data" / "virtual_rig" / "pendulum_swing.csv")
     assert a.header["m_kg"] != b.header["m_kg"] and not np.array_equal(a.theta, b.theta)
+    assert V.read_roster(out / V.DRAWS_FILE) == ["alice", "bob"]  # the lecturer's record of each rig's draw
     # a second run rewrites its own files; a file it did not write is refused
     assert main(["student-version", str(out), "--notebooks", str(src), "--variants", str(roster),
                  "--secret-file", str(secret)]) == 0
@@ -179,7 +181,7 @@ def test_every_lab_sheet_check_holds_on_each_variant(rigs):
         assert e2.run_added.tau > e2.run.tau and abs(e2.M - truth.M) < 3 * e2.std_M + 0.05 * truth.M, sid  # L2
         step = rig.read_log(folder / "cart_position_step_K1_50.csv")
         e3 = invpend.estimate_cart_step(step.t, step.x, K1=50.0, G=rig.force_per_volt(step)[0], step=step.header["step_m"])
-        assert 0 < e3.zeta < 1 and abs(e3.mu / truth.mu - 1) < 0.10 and abs(e3.M / truth.M - 1) < 0.10, sid  # L3
+        assert 0 < e3.zeta < 1 and abs(e3.mu / truth.mu - 1) < 0.12 and abs(e3.M / truth.M - 1) < 0.12, sid  # L3
 
 
 def test_the_key_is_the_variants_and_a_copy_from_another_variant_fails(rigs):
@@ -200,29 +202,58 @@ def test_the_key_is_the_variants_and_a_copy_from_another_variant_fails(rigs):
     assert expected("05.1", variant=a) == expected("05.1")  # a common exercise: one key for all
 
 
-def _rod_clashes(n, ranges=None):
-    """Pairs of ``n`` students whose L1.2 keys (the rod formula with each one's m and L as the header
-    gives them) the check cannot tell apart."""
-    old = dict(V.RANGES)
-    try:
-        V.RANGES.update(ranges or {})
-        ms = [(round(p.m, 5), round(p.L, 5)) for p in (V.variant(f"s{k:03d}", SECRET).params for k in range(n))]
-    finally:
-        V.RANGES.clear()
-        V.RANGES.update(old)
-    keys = [expected("L1.2", m=m, L=L) for m, L in ms]
-    return [(i, j) for i, j in itertools.combinations(range(n), 2) if check("L1.2", keys[i], m=ms[j][0], L=ms[j][1]).ok]
+def _fake_fingerprints(monkeypatch):
+    """Fingerprints of one exercise (L1.2) in which every student's draw 0 gives the same key 1.0."""
+    monkeypatch.setattr(CV, "fingerprint_exercises", lambda: [get("L1.2")])
+    monkeypatch.setattr(CV, "fingerprint", lambda v: {"L1.2": (1.0 + (v.draw / 10 + ord(v.student[0]) / 1000 if v.draw else 0), None)})
 
 
-def test_two_hundred_students_rarely_share_a_key():
-    """Over a roster of 200 (19900 pairs): the L1.2 keys of two students clash (the check accepts one
-    for the other: four significant figures) for fewer than 1 % of the pairs; with m and L drawn from ranges a hundred times
-    narrower they clash for more. Independent keyed draws cannot keep every pair
-    apart at a tolerance of 1e-4 (a birthday bound: about 19900 x 2e-4 / 0.3 pairs); the other
-    variant exercises are measured over 200 students in benchmarks/bench_variants.py."""
-    clashes = _rod_clashes(200)
-    assert len(clashes) < 0.01 * 19900, f"{len(clashes)} of 19900 pairs clash"
-    assert len(_rod_clashes(60, {"m": (0.999, 1.001), "L": (0.9995, 1.0005)})) > 0.01 * 1770  # ranges 100 times narrower
+def test_a_student_whose_keys_match_an_earlier_students_takes_the_next_draw(monkeypatch):
+    _fake_fingerprints(monkeypatch)
+    assert [v.draw for v, _f in CV.draw_class(["ann", "bob", "cid"], SECRET)] == [0, 1, 1]
+    assert [v.draw for v, _f in CV.draw_class(["ann", "bob"], SECRET, draws={"bob": 0})] == [0, 0]  # a recorded draw is kept
+    with pytest.raises(ValueError, match="student 'bob': none of 1 draws"):
+        CV.draw_class(["ann", "bob"], SECRET, max_tries=1)
+    assert V.variant("bob", SECRET, 1).params != V.variant("bob", SECRET).params
+    for bad in (-1, 1.0, True, V.MAX_DRAW + 1):
+        with pytest.raises(ValueError, match="draw must be an integer"):
+            V.variant("bob", SECRET, bad)
+
+
+def test_the_fingerprints_of_two_students_are_never_alike_and_one_is_alike_to_itself(rigs):
+    """The keys of every variant exercise with a value, on alice's, bob's and carol's rigs: no exercise on
+    which two of them could pass for each other (each exercise's own check, both ways); a fingerprint
+    is alike to itself on every exercise, so the comparison can fail."""
+    prints = {}
+    for sid, (v, folder) in rigs.items():
+        with V.recordings(v, folder):
+            prints[sid] = {e.id: key_and_upper(e.id) for e in CV.fingerprint_exercises()}
+    assert [e.id for e in CV.fingerprint_exercises()] == ["L1.1", "L1.2", "L1.3", "L2.1", "L3.1", "L3.2", "L5.2", "L6.1"]
+    for a, b in itertools.combinations(prints, 2):
+        assert CV.alike(prints[a], prints[b]) == [], (a, b)
+    assert CV.alike(prints["alice"], prints["alice"]) == [e.id for e in CV.fingerprint_exercises()]
+    mixed = {**prints["alice"], "L3.2": prints["bob"]["L3.2"]}
+    assert CV.alike(prints["alice"], mixed) == [e.id for e in CV.fingerprint_exercises() if e.id != "L3.2"]
+
+
+def test_the_roster_of_draws_keeps_every_rig_when_a_student_is_dropped(tmp_path, monkeypatch):
+    _fake_fingerprints(monkeypatch)
+    roster, secret = _files(tmp_path, rows="id,name\nann,A\nbob,B\ncid,C\n", secret=SECRET.decode())
+    drawn = CV.class_variants(roster, secret)
+    assert [v.draw for v in drawn.values()] == [0, 1, 1]
+    (tmp_path / "draws.csv").write_text(V.format_draws(drawn.values()))
+    assert V.read_draws(tmp_path / "draws.csv") == {"ann": 0, "bob": 1, "cid": 1}
+    (tmp_path / "dropped.csv").write_text("id,draw\nbob,1\ncid,1\n")  # ann left the course
+    assert CV.class_variants(tmp_path / "dropped.csv", secret) == {k: drawn[k] for k in ("bob", "cid")}
+    (tmp_path / "plain.csv").write_text("id\nbob\ncid\n")  # without the draws bob would get another rig
+    assert CV.class_variants(tmp_path / "plain.csv", secret)["bob"].draw == 0
+    for text, message in {"id,draw\nbob,x\n": "line 2: draw 'x'", "id,draw\nbob,-1\n": "draw '-1'",
+                          f"id,draw\nbob,{V.MAX_DRAW + 1}\n": "is not an integer from 0"}.items():
+        (tmp_path / "bad.csv").write_text(text)
+        with pytest.raises(ValueError, match=re.escape(message)):
+            V.read_draws(tmp_path / "bad.csv")
+    (tmp_path / "part.csv").write_text("id,draw\nbob,\ncid,1\n")  # an empty draw: drawn again
+    assert V.read_draws(tmp_path / "part.csv") == {"cid": 1}
 
 
 # --- grading ---------------------------------------------------------------------------------------

@@ -42,8 +42,8 @@ import re
 from pathlib import Path
 
 from invpend.base import resources
-from invpend.base.files import write_files
-from invpend.course.exercises import variants as _variants
+from invpend.base.files import check_targets, prepare_dir, write_files
+from invpend.course.exercises import class_variants as _class_variants, variants as _variants
 from invpend.base.resources import binder_url
 
 import nbformat
@@ -241,16 +241,20 @@ def make_variant_versions(out_dir: Path, src_dir: Path, roster, secret_file, for
                          "keep the secret outside the folder you hand out")
     secret = _variants.read_secret(secret_path)
     ids = _variants.read_roster(roster)
+    draws = _variants.read_draws(roster)
     src = Path(src_dir)
     if not src.is_dir() or not notebook_paths(src):
         raise ValueError(f"src_dir {str(src)!r} must be a directory holding the course's notebooks")
+    check_targets(prepare_dir(out, "student-version folder"), {_variants.DRAWS_FILE: ""}, force)
+    class_rigs = [v for v, _f in _class_variants.draw_class(ids, secret, draws, progress=progress)]
     folders = []
-    for k, sid in enumerate(ids, 1):
-        folder = out / sid
+    for k, v in enumerate(class_rigs, 1):
+        folder = out / v.student
         make_student_version(folder, src, force=force, repository=repository)
-        write_files(folder / "data" / "virtual_rig", _variants.recording_files(_variants.variant(sid, secret)),
-                    force=force, what="student's virtual-rig folder")
+        write_files(folder / "data" / "virtual_rig", _variants.recording_files(v), force=force,
+                    what="student's virtual-rig folder")
         folders.append(folder)
         if progress is not None:
             print(f"[{k}/{len(ids)}] {folder}", file=progress, flush=True)
+    write_files(out, {_variants.DRAWS_FILE: _variants.format_draws(class_rigs)}, force=force, what="student-version folder")
     return folders

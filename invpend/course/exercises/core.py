@@ -25,7 +25,7 @@ from invpend.course.exercises import variants
 from invpend.rig import store
 
 __all__ = ["KINDS", "NOTEBOOKS", "Exercise", "ExerciseError", "Feedback", "catalogue", "check", "compare_to_key", "exercise",
-           "expected", "get"]
+           "expected", "get", "key_and_upper"]
 
 #: g [m/s²] from the course's 9.80 to the standard 9.81: both are right where a statement gives no g
 G_RANGE = (9.80, 9.81)
@@ -314,11 +314,23 @@ def check(id: str, answer, **givens) -> Feedback:
 def _verdict(ex: Exercise, answer, given: dict) -> tuple:
     if ex.kind == "design":
         return ex.verdict(answer, **given)
-    key = _key(ex, given)
-    upper = None
+    return compare_to_key(ex, answer, *_key_and_upper(ex, given))
+
+
+def _key_and_upper(ex: Exercise, given: dict) -> tuple:
     if ex.gs and ex.kind in ("numeric", "array"):
-        key, upper = (_key_at_g(ex, given, g) for g in (min(ex.gs), max(ex.gs)))
-    return compare_to_key(ex, answer, key, upper)
+        return tuple(_key_at_g(ex, given, g) for g in (min(ex.gs), max(ex.gs)))
+    return _key(ex, given), None
+
+
+def key_and_upper(id: str, **givens) -> tuple:
+    """(key, upper): what :func:`check` judges a numeric or array answer to exercise ``id`` against, the
+    key and, for an exercise whose statement names no g, the key at the other end of its range of g
+    (None otherwise); ``givens`` as for :func:`check`. The arguments of :func:`compare_to_key`."""
+    ex = get(id)
+    if ex.kind not in ("numeric", "array"):
+        raise ValueError(f"id must name a numeric or array exercise ({id} is {ex.kind})")
+    return _key_and_upper(ex, _givens(ex, givens))
 
 
 def compare_to_key(ex: Exercise, answer, key, upper=None) -> tuple:

@@ -72,7 +72,7 @@ import tokenize
 from pathlib import Path
 
 from invpend.course.exercises.core import NOTEBOOKS, catalogue
-from invpend.course.exercises import variants as _variants
+from invpend.course.exercises import class_variants as _class_variants, variants as _variants
 from invpend.course.exercises.variants import identity
 from invpend.rig import store as _store
 from invpend.course.exercises import answers as an, core, key
@@ -128,8 +128,8 @@ class _VariantRigs:
     into a temporary folder: whole for the student being graded (the notebooks read every log), without
     the balancing log for the keys of the others (compared with a wrong answer)."""
 
-    def __init__(self, roster, secret_file):
-        self.by_student = _variants.variants(roster, secret_file)
+    def __init__(self, roster, secret_file, progress=None):
+        self.by_student = _class_variants.class_variants(roster, secret_file, progress=progress)
         self._tmp = tempfile.TemporaryDirectory(prefix="invpend-variants-", ignore_cleanup_errors=True)
         self._lock = threading.Lock()
 
@@ -768,7 +768,7 @@ def grade(submissions: Path, out: Path, timeout: float = 120.0, jobs: int = 1, s
     if (variants is None) != (secret_file is None):
         raise ValueError("--variants ROSTER.csv and --secret-file FILE go together")
     if variants is not None:
-        _variants.variants(variants, secret_file)  # a bad roster or secret: one line, before anything runs
+        _variants.read_secret(secret_file), _variants.read_draws(variants)  # a bad roster or secret: one line, at once
     out = _check_out(Path(out))
     if sandbox:
         problem = _sandbox.sandbox_problem()
@@ -776,7 +776,7 @@ def grade(submissions: Path, out: Path, timeout: float = 120.0, jobs: int = 1, s
             raise ValueError(_sandbox.NO_SANDBOX.format(problem=problem))
     duplicates: list = []
     todo = _shard(find_submissions(submissions, duplicates), shard)
-    rigs = _VariantRigs(variants, secret_file) if variants is not None else None
+    rigs = _VariantRigs(variants, secret_file, progress) if variants is not None else None
     try:
         return _grade_all(submissions, out, todo, duplicates, jobs, shard, progress, sandbox, memory_mb, recordings,
                           Settings(timeout=float(timeout), sandbox=sandbox, memory_mb=memory_mb, variants=rigs,

@@ -40,8 +40,9 @@ from invpend.plant.params import PendulumParams
 from invpend.rig import logs as rig_logs, store, virtual
 from invpend.rig.controller import ControllerConfig
 
-__all__ = ["RANGES", "Variant", "read_roster", "read_secret", "variant", "variants", "recordings",
-           "recording_files", "write_recordings", "identity", "describe_ranges", "MAX_STUDENTS"]
+__all__ = ["RANGES", "Variant", "read_roster", "read_draws", "read_secret", "variant", "recordings",
+           "recording_files", "write_recordings", "identity", "describe_ranges", "format_draws", "DRAWS_FILE",
+           "MAX_STUDENTS", "MAX_DRAW"]
 
 #: The range of each true parameter of a student's rig, as factors of the shipped rig's
 #: (:data:`invpend.rig.TRUE_PARAMS`). Chosen so that the lab sheets' checks hold (tests/test_variants.py
@@ -62,6 +63,8 @@ RANGES = {
 
 #: At most this many students in one roster (the roster is read whole).
 MAX_STUDENTS = 5000
+#: The largest draw number of a student's rig (:func:`variant`).
+MAX_DRAW = 999
 _MAX_ROSTER_BYTES = 2_000_000
 _MIN_SECRET = 16
 #: A student id is a folder name: letters, digits, ``_`` ``.`` ``-``, starting with a letter or digit.
@@ -79,11 +82,14 @@ def identity(name: str) -> str:
 @dataclasses.dataclass(frozen=True)
 class Variant:
     """One student's virtual rig: ``student`` (the id), ``params`` (the truth, never written to the
-    student's folder) and ``seeds``, a noise seed per recording (file name -> seed)."""
+    student's folder), ``seeds``, a noise seed per recording (file name -> seed), and ``draw``, which
+    of the student's keyed draws it is (:mod:`invpend.course.exercises.class_variants` takes a later
+    one where the first would give keys alike to another student's)."""
 
     student: str
     params: PendulumParams
     seeds: dict
+    draw: int = 0
 
     @property
     def rig(self) -> virtual.VirtualRig:
@@ -97,24 +103,29 @@ def _uniform(secret: bytes, student: str, name: str) -> float:
     return int.from_bytes(hmac.new(secret, msg, hashlib.sha256).digest()[:8], "big") / 2.0**64
 
 
-def variant(student: str, secret: bytes) -> Variant:
-    """The variant of ``student`` under the course ``secret`` (bytes, see :func:`read_secret`)."""
+def variant(student: str, secret: bytes, draw: int = 0) -> Variant:
+    """The variant of ``student`` under the course ``secret`` (bytes, see :func:`read_secret`): the
+    student's keyed draw number ``draw`` (0 to :data:`MAX_DRAW`; each is an independent draw of
+    every parameter and seed)."""
     if not isinstance(student, str) or not _SAFE_ID.fullmatch(student):
         raise ValueError(f"student must be a safe id (letters, digits, _ . -), got {student!r}")
     if not isinstance(secret, bytes) or len(secret) < _MIN_SECRET:
         raise ValueError(f"secret must be at least {_MIN_SECRET} bytes")
+    if isinstance(draw, bool) or not isinstance(draw, int) or not 0 <= draw <= MAX_DRAW:
+        raise ValueError(f"draw must be an integer from 0 to {MAX_DRAW}, got {draw!r}")
+    suffix = f" draw {draw}" if draw else ""
 
     def factor(name):
         lo, hi = RANGES[name]
-        return lo + (hi - lo) * _uniform(secret, student, name)
+        return lo + (hi - lo) * _uniform(secret, student, name + suffix)
 
     base = virtual.TRUE_PARAMS
     m = base.m * factor("m")
     params = base.replace(m=m, L=base.L * factor("L"), J=base.J / base.m * factor("J/m") * m, eps=base.eps * factor("eps"),
                           M=base.M * factor("M"), mu=base.mu * factor("mu"), G=base.G * factor("G"))
     names = [row[0] for row in virtual.SHIPPED_LOGS] + [row[0] for row in virtual.SHIPPED_CONTROLLER_LOGS]
-    seeds = {name: int(_uniform(secret, student, "seed " + name) * 2**31) for name in names}
-    return Variant(student, params, seeds)
+    seeds = {name: int(_uniform(secret, student, "seed " + name + suffix) * 2**31) for name in names}
+    return Variant(student, params, seeds, draw)
 
 
 def read_secret(path) -> bytes:
@@ -136,14 +147,38 @@ def read_secret(path) -> bytes:
 
 
 def read_roster(path) -> list[str]:
-    """The student ids of the roster CSV at ``path`` (a header row with an ``id`` column; other columns are kept
-    out), in file order.
+    """The student ids of the roster CSV at ``path`` (a header row with an ``id`` column; a ``draw``
+    column is read by :func:`read_draws`, other columns are kept out), in file order.
 
     ValueError naming the problem: no such file, not UTF-8 text, no ``id`` column, an empty id, an
     id that is no safe folder name (letters, digits, ``_ . -``; 64 at most), two ids that the
     grader would take for one student (``Alice`` and ``alice``), no student, more than
-    :data:`MAX_STUDENTS`.
+    :data:`MAX_STUDENTS`, a ``draw`` that is not an integer from 0 to :data:`MAX_DRAW`.
     """
+    return [sid for sid, _draw in _roster_rows(path)]
+
+
+def read_draws(path) -> dict:
+    """{id: draw} of the roster CSV at ``path`` for the students whose ``draw`` column holds a number
+    (the roster that ``student-version --variants`` writes, :data:`DRAWS_FILE`); empty if there is no
+    such column. Errors as :func:`read_roster`."""
+    return {sid: draw for sid, draw in _roster_rows(path) if draw is not None}
+
+
+#: The roster with each student's draw that ``student-version --variants`` writes into OUT (a name no
+#: student id can take: ids start with a letter or digit); grading with it keeps every student's rig
+#: whatever later becomes of the roster (a student dropped, the rows sorted).
+DRAWS_FILE = "_roster_draws.csv"
+
+
+def format_draws(class_variants) -> str:
+    """The text of :data:`DRAWS_FILE`: ``id,draw`` for each :class:`Variant` of ``class_variants``
+    (an iterable, in roster order)."""
+    return "id,draw\n" + "".join(f"{v.student},{v.draw}\n" for v in class_variants)
+
+
+def _roster_rows(path) -> list[tuple]:
+    """[(id, draw or None)] of the roster CSV at ``path``, checked as :func:`read_roster` says."""
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"--variants must be a roster CSV file, got {str(p)!r}")
@@ -158,7 +193,8 @@ def read_roster(path) -> list[str]:
     if "id" not in fields:
         raise ValueError(f"--variants {str(p)!r}: the header row has no 'id' column (got {reader.fieldnames!r})")
     column = reader.fieldnames[fields.index("id")]
-    ids, seen = [], {}
+    draw_column = reader.fieldnames[fields.index("draw")] if "draw" in fields else None
+    rows, seen = [], {}
     for line, row in enumerate(reader, 2):
         sid = (row.get(column) or "").strip()
         if not sid:
@@ -171,19 +207,15 @@ def read_roster(path) -> list[str]:
             raise ValueError(f"--variants {p.name} line {line}: id {sid!r} is the same student as {seen[same][0]!r} "
                              f"of line {seen[same][1]} (the grader folds case and punctuation)")
         seen[same] = (sid, line)
-        ids.append(sid)
-        if len(ids) > MAX_STUDENTS:
+        draw = (row.get(draw_column) or "").strip() if draw_column else ""
+        if draw and not (draw.isascii() and draw.isdigit() and int(draw) <= MAX_DRAW):
+            raise ValueError(f"--variants {p.name} line {line}: draw {draw!r} is not an integer from 0 to {MAX_DRAW}")
+        rows.append((sid, int(draw) if draw else None))
+        if len(rows) > MAX_STUDENTS:
             raise ValueError(f"--variants {p.name}: more than {MAX_STUDENTS} students")
-    if not ids:
+    if not rows:
         raise ValueError(f"--variants {p.name}: no student in the roster")
-    return ids
-
-
-def variants(roster, secret_file) -> dict:
-    """{the grader's identity of each student: :class:`Variant`} of the CSV file ``roster``
-    (:func:`read_roster`) and the course secret in ``secret_file`` (:func:`read_secret`)."""
-    secret = read_secret(secret_file)
-    return {identity(sid): variant(sid, secret) for sid in read_roster(roster)}
+    return rows
 
 
 # ------------------------------------------------------------------------- the student's recordings

@@ -16,12 +16,12 @@ def _added_mass(est, M_star):
         run1 = rig.read_log(rig.recording_or_virtual("cart_constant_voltage_added_mass"))
         M_star = run1.header["added_mass_kg"] if M_star is None else M_star
         if est is None:
-            G = rig.force_per_volt(run0)[0] if hasattr(rig, "force_per_volt") else _p1().G
+            G = rig.force_per_volt(run0)[0]
             est = estimation.estimate_cart_added_mass(run0.t, run0.x, run1.t, run1.x, M_star, v=run0.header["voltage_V"], G=G)
     return est, M_star
 
 
-@exercise("L2.1", "numeric", points=2, answer="M_mine", rtol=1e-9, variant=True, givens=("est", "M_star"))
+@exercise("L2.1", "numeric", points=2, answer="M_mine", rtol=1e-9, places=6, variant=True, givens=("est", "M_star"))
 def _(est=None, M_star=None):
     est, M_star = _added_mass(est, M_star)
     return estimation.mass_from_added_mass(est.run.tau, est.run_added.tau, M_star)

@@ -14,7 +14,7 @@ def _():
     return quantisation_steps(_case2_config(0.025))["v_thetadot"]
 
 
-@exercise("L5.2", "numeric", points=2, answer="boundary_case3", rtol=1e-6, variant=True, givens=("A", "B"))
+@exercise("L5.2", "numeric", points=2, answer="boundary_case3", rtol=1e-6, places=6, variant=True, givens=("A", "B"))
 def _(A=None, B=None):
     A, B = _identified_AB(A, B)
     return simulation.stability_boundary(A, B, paper.table2()[2].gains, dt_max=0.2, n_grid=20, velocity="difference")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from invpend.analysis import estimation
 from invpend.rig import swing_up as su
 from invpend.course.exercises.core import exercise
@@ -15,9 +17,11 @@ def _identified(identified):
     return identified
 
 
-@exercise("L6.1", "numeric", points=2, answer="thd_b", rtol=1e-6, variant=True, givens=("identified",))
+@exercise("L6.1", "array", points=2, answer="thd_E", rtol=1e-6, places=6, variant=True, givens=("identified",))
 def _(identified=None):
-    return su.power_balance(_identified(identified))["theta_dot_bottom"]
+    plant = _identified(identified)
+    w = su.power_balance(plant)["theta_dot_bottom"]
+    return np.array([w, 0.5 * plant.inertia_pivot * w**2])
 
 
 def _verdict_L6_2(answer, identified=None):
