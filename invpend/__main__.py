@@ -72,6 +72,7 @@ def _make_data(args) -> int:
 
 
 def _student_version(args) -> int:
+    from invpend.course.exercises.variants import DRAWS_FILE
     from invpend.course.student import make_student_version, make_variant_versions
 
     out = Path(args.out_dir)
@@ -81,7 +82,8 @@ def _student_version(args) -> int:
         folders = make_variant_versions(out, _notebooks(args), args.variants, args.secret_file, force=args.force,
                                         repository=args.binder_repo, progress=sys.stderr)
         print(f"{len(folders)} students' folders in {out}, each with its own virtual rig in data/virtual_rig/; "
-              "keep the secret file: grade --variants needs it", file=sys.stderr)
+              f"keep the secret file and {out / DRAWS_FILE} (each student's draw): grade --variants needs them",
+              file=sys.stderr)
         return 0
     written = make_student_version(out, _notebooks(args), force=args.force, repository=args.binder_repo)
     for path in written:
@@ -252,7 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--recordings", help="folder with one sub-folder of rig recordings per student or group (named "
                                         "as in SUBMISSIONS): lab sheets are judged against the group's own")
     p.add_argument("--variants", metavar="ROSTER.csv", default=None,
-                   help="the roster of student-version --variants: each student judged against the student's own rig; "
+                   help="the roster with the draws that student-version --variants wrote (OUT/_roster_draws.csv): "
+                        "each student judged against the student's own rig; "
                         "an answer matching another student's rig is flagged (flags.csv)")
     p.add_argument("--secret-file", default=None, metavar="FILE", help="with --variants: the course secret's file")
     p.add_argument("--no-sandbox", action="store_true",

@@ -362,3 +362,25 @@ def test_the_lab_sheets_run_and_their_checks_pass_on_two_variants(rigs, sheet):
         assert "checks passed" in text and "virtual rig (synthetic)" in text, sid
         if sheet.startswith("L1"):
             assert f"m = {round(v.params.m, 5):g} kg" in text, sid
+
+
+def _five_step_M_spread(settings) -> float:
+    """Notebook 06's K1 lesson on a rig: the relative spread of the five-step M over K1 = 20, 50, 100
+    (the shipped logs' steps and seeds, made on ``settings``)."""
+    M_hat = []
+    for name, kind, inputs, seed in rig.virtual.SHIPPED_LOGS:
+        if kind == "cart_position_step":
+            _header, c = rig.virtual.simulate_experiment(kind, settings, seed=seed, **inputs)
+            M_hat.append(invpend.estimate_cart_step(c["t"], c["x"], K1=inputs["K1"], G=settings.params.G, step=inputs["step"]).M)
+    assert len(M_hat) == 3
+    return (max(M_hat) - min(M_hat)) / min(M_hat)
+
+
+def test_notebook_06s_k1_lesson_holds_on_a_students_rig_and_fails_without_friction(rigs):
+    """06 asserts that the five-step M moves by more than 2 % over K1 = 20, 50, 100, the sign of the
+    dead zone and the Coulomb friction that (32) lacks: it holds on alice's rig and on the shipped one,
+    and on the same rig without either the three estimates agree to within 2 %, so the check can fail."""
+    shipped = rig.VIRTUAL_RIG
+    alice = shipped.replace(params=rigs["alice"][0].params)
+    assert _five_step_M_spread(shipped) > 0.02 and _five_step_M_spread(alice) > 0.02
+    assert _five_step_M_spread(alice.replace(cart_coulomb_N=0.0, dead_zone_V=0.0)) < 0.02

@@ -21,8 +21,10 @@ which asks the kernel for the law's value at each sample. Lab sheets are judged 
 group's recordings (``--recordings DIR``, a sub-folder per student or group named as in
 SUBMISSIONS), never against values from the notebook.
 
-**Variants.** With ``--variants ROSTER.csv --secret-file FILE`` (the roster and secret the class's
-folders were written with, ``student-version --variants``) each student's notebooks run with that
+**Variants.** With ``--variants ROSTER.csv --secret-file FILE`` (the secret the class's folders were
+written with, and the roster with each student's draw that ``student-version --variants`` wrote into
+its OUT, ``_roster_draws.csv``; the roster it read works too while no row was dropped or moved) each
+student's notebooks run with that
 student's own virtual rig (regenerated into a temporary folder, read-only in the sandbox) and the
 exercises marked ``variant`` are judged against it. A wrong answer to such an exercise that the key
 of another student's variant accepts, or the key of the shipped virtual rig (whose answers the

@@ -2,9 +2,11 @@
 
 A *variant* is one student's virtual rig: its true parameters m, L, J, ε, M, μ, G drawn inside
 :data:`RANGES` (around :data:`invpend.rig.TRUE_PARAMS`, the shipped rig) and the noise seed of
-each recording, all from a keyed hash (HMAC-SHA256) of the student's id and the lecturer's course
-secret. The same roster and secret give the same variants on every machine, in any roster order;
-without the secret nobody can compute a student's parameters.
+each recording, all from a keyed hash (HMAC-SHA256) of the student's id, the lecturer's course
+secret and a draw number. The same id, secret and draw give the same rig on every machine; without
+the secret nobody can compute a student's parameters. Which draw each student of a class takes (the
+first whose keys no earlier student's check accepts) is :mod:`invpend.course.exercises.class_variants`'s
+rule; ``student-version --variants`` records it in :data:`DRAWS_FILE`.
 
 ``python -m invpend student-version OUT --variants ROSTER.csv --secret-file FILE`` writes
 ``OUT/<id>/`` for each student: the students' version of the course (:mod:`invpend.course.student`) and,
@@ -46,8 +48,7 @@ __all__ = ["RANGES", "Variant", "read_roster", "read_draws", "read_secret", "var
 
 #: The range of each true parameter of a student's rig, as factors of the shipped rig's
 #: (:data:`invpend.rig.TRUE_PARAMS`). Chosen so that the lab sheets' checks hold (tests/test_variants.py
-#: on three rigs; benchmarks/bench_variants.py: 197 of 200 rigs pass them all, the other three miss L3's 10 %
-#: band on μ by 0.4 points at most): the free swing's period stays within
+#: on three rigs; benchmarks/bench_variants.py on 200): the free swing's period stays within
 #: 2 % of Table 1's prediction (lab sheet L1 checks it), so J moves with m and L by 1 % at most;
 #: ε keeps the hanging pendulum lightly damped (ζ_p 0.008 to 0.013) and the swing-up of L6 possible; the cart's M, μ and G keep the
 #: position loop of fig. 4 underdamped and the identified plant balanced by the sheets' poles.
