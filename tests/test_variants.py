@@ -243,10 +243,11 @@ def test_the_roster_of_draws_keeps_every_rig_when_a_student_is_dropped(tmp_path,
     assert [v.draw for v in drawn.values()] == [0, 1, 1]
     (tmp_path / "draws.csv").write_text(V.format_draws(drawn.values()))
     assert V.read_draws(tmp_path / "draws.csv") == {"ann": 0, "bob": 1, "cid": 1}
-    (tmp_path / "dropped.csv").write_text("id,draw\nbob,1\ncid,1\n")  # ann left the course
-    assert CV.class_variants(tmp_path / "dropped.csv", secret) == {k: drawn[k] for k in ("bob", "cid")}
-    (tmp_path / "plain.csv").write_text("id\nbob\ncid\n")  # without the draws bob would get another rig
+    (tmp_path / "plain.csv").write_text("id\nbob\ncid\n")  # ann left the course: without the draws bob gets another rig
     assert CV.class_variants(tmp_path / "plain.csv", secret)["bob"].draw == 0
+    (tmp_path / "dropped.csv").write_text("id,draw\nbob,1\ncid,1\n")  # with them every rig stays, nothing recomputed
+    monkeypatch.setattr(CV, "fingerprint", lambda v: pytest.fail("a fingerprint computed with every draw recorded"))
+    assert CV.class_variants(tmp_path / "dropped.csv", secret) == {k: drawn[k] for k in ("bob", "cid")}
     for text, message in {"id,draw\nbob,x\n": "line 2: draw 'x'", "id,draw\nbob,-1\n": "draw '-1'",
                           f"id,draw\nbob,{V.MAX_DRAW + 1}\n": "is not an integer from 0"}.items():
         (tmp_path / "bad.csv").write_text(text)

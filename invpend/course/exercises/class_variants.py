@@ -49,27 +49,37 @@ def draw_class(students, secret: bytes, draws: dict | None = None, max_tries: in
     """[(Variant, fingerprint)] for the ids ``students`` in this order under the course ``secret``:
     each the first draw that is alike to no earlier student's (:func:`alike`); a student listed in
     ``draws`` ({id: draw}) keeps that draw. ``progress``, if given, is a text stream that gets a line
-    per student.
+    per student drawn. A fingerprint is computed only where a comparison needs it: with every
+    student's draw recorded, none is (and the fingerprints are None).
 
     Raises ValueError naming the student if none of ``max_tries`` draws differs from the students
     before (the ranges hold no more distinguishable rigs at the checks' tolerances).
     """
     draws = dict(draws or {})
-    done: list = []
+    done: list = []  # [Variant, fingerprint or None]
+
+    def earlier():
+        for entry in done:
+            if entry[1] is None:
+                entry[1] = fingerprint(entry[0])
+            yield entry[1]
+
     for k, sid in enumerate(students, 1):
-        tries = [draws[sid]] if sid in draws else range(max_tries)
-        for draw in tries:
+        if sid in draws:
+            done.append([_variants.variant(sid, secret, draws[sid]), None])
+            continue
+        for draw in range(max_tries):
             v = _variants.variant(sid, secret, draw)
             f = fingerprint(v)
-            if sid in draws or not any(alike(f, g) for _, g in done):
+            if not any(alike(f, g) for g in earlier()):
                 break
         else:
             raise ValueError(f"student {sid!r}: none of {max_tries} draws of the rig gives keys that differ from every "
                              f"earlier student's ({len(done)}): the ranges hold no more rigs that the checks tell apart")
-        done.append((v, f))
+        done.append([v, f])
         if progress is not None:
             print(f"[{k}/{len(students)}] {sid}: rig draw {v.draw}", file=progress, flush=True)
-    return done
+    return [tuple(entry) for entry in done]
 
 
 def class_variants(roster, secret_file, progress=None) -> dict:
