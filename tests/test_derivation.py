@@ -5,6 +5,9 @@ the corrected Δ, not from the symbolic code) and, for the misprint, a numeric e
 the printed Δ; nothing here compares the code with numbers it produced itself.
 """
 
+import math
+import warnings
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -168,6 +171,17 @@ def test_structural_ratios_are_consistent_for_any_model_from_23_24():
     r = d.structural_ratios(A, B)
     assert r[0].first_value == pytest.approx((p.m + p.M) / (p.m * p.L), rel=1e-12)
     assert r[1].first_value == pytest.approx((p.J + p.m * p.L**2) / (p.m * p.L), rel=1e-12)
+
+
+def test_a_structural_ratio_with_a_zero_denominator_is_nan_without_a_warning():
+    """μ = 0 makes A33 = A43 = 0: the ratio -A33/A43 is not computable (NaN, no division warning), its
+    twin -B3/B4 still is; with μ > 0 both are numbers."""
+    p = paper.table1()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = d.structural_ratios(*linear_model(p.replace(mu=0.0)))
+    assert math.isnan(r[1].first_value) and r[1].second_value == pytest.approx((p.J + p.m * p.L**2) / (p.m * p.L), rel=1e-12)
+    assert not any(math.isnan(v) for x in d.structural_ratios(*linear_model(p)) for v in (x.first_value, x.second_value))
 
 
 def test_structural_ratios_derive_the_symbolic_groups_once():

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import types
 
 import sympy as sp
@@ -982,7 +983,8 @@ def structural_ratios(A, B) -> list:
     -------
     list of RatioCheck
         The group's expression is computed from the symbolic A, B (and checked to be the
-        same for both entry pairs), the values from the numbers given.
+        same for both entry pairs), the values from the numbers given; a value is NaN where its
+        denominator entry is 0 (μ = 0 makes A33 and A43 zero, ε = 0 A34 and A44).
 
     Raises
     ------
@@ -996,7 +998,8 @@ def structural_ratios(A, B) -> list:
         values, labels = [], []
         for sign, num, den in (first, second):
             k = -1 if sign == "-" else 1
-            values.append(float(k * _entry(A, Bcol, num) / _entry(A, Bcol, den)))
+            d = _entry(A, Bcol, den)  # 0 where the parameter behind it is (A33 = A43 = 0 for μ = 0): no ratio
+            values.append(float(k * _entry(A, Bcol, num) / d) if d != 0 else math.nan)
             labels.append(f"{sign}{num}/{den}")
         out.append(RatioCheck(sp.sstr(group), group, labels[0], labels[1], values[0], values[1]))
     return out
