@@ -110,6 +110,7 @@ def main() -> int:
     redrawn = [(v.student, v.draw) for v, _f in drawn if v.draw]
     print(f"the class drawn in {t_draw:.0f} s ({t_draw / a.n:.1f} s per student); {len(redrawn)} students took a later "
           f"draw: {', '.join(f'{s} ({d})' for s, d in redrawn[:10])}", flush=True)
+    t0 = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="bench-variants-") as tmp:
         for k, (v, fingerprint) in enumerate(drawn):
             sid = v.student
@@ -126,7 +127,7 @@ def main() -> int:
             if (k + 1) % 20 == 0:
                 print(f"[{k + 1}/{a.n}] {(time.monotonic() - t0) / (k + 1):.1f} s per student", flush=True)
         elapsed = time.monotonic() - t0
-        print(f"\n{a.n} students, {elapsed / a.n:.1f} s per student (recordings, keys, checks)")
+        print(f"\n{a.n} students, {elapsed / a.n:.1f} s per student (recordings and checks; the draw above)")
         print(f"lesson checks failing: {len(failures)} of {a.n} students")
         for sid, bad in list(failures.items())[:10]:
             print(f"  {sid}: {'; '.join(bad)}")

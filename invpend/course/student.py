@@ -216,10 +216,13 @@ def make_variant_versions(out_dir: Path, src_dir: Path, roster, secret_file, for
 
     ``src_dir`` is the course (notebooks and lab sheets) and ``repository`` the Binder repository, as
     for :func:`make_student_version`; ``roster`` the CSV of student ids and ``secret_file`` the
-    course secret (:func:`invpend.course.exercises.variants.variants`); ``progress``, if given, is a text
-    stream that gets one line per student as that student's folder is written. Every argument is checked before
-    the first file is written (roster, secret, folders); then the students are written one by one,
-    each folder under the manifest rule of :mod:`invpend.base.files` (``force`` as there).
+    course secret; the class is drawn by :func:`invpend.course.exercises.class_variants.draw_class` (no two
+    students' keys alike; the roster's ``draw`` column, if any, kept) and each student's draw written to
+    ``out_dir/_roster_draws.csv`` (:data:`invpend.course.exercises.variants.DRAWS_FILE`), the roster to grade
+    with. ``progress``, if given, is a text stream that gets one line per student as the student is drawn and
+    as that student's folder is written. Every argument is checked before the first file is written (roster,
+    secret, folders); then the students are written one by one, each folder under the manifest rule of
+    :mod:`invpend.base.files` (``force`` as there).
 
     Returns
     -------
