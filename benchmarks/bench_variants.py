@@ -79,7 +79,8 @@ def lesson_failures(v: V.Variant, folder: Path) -> list[str]:
 
 
 def execute(folder: Path, course: Path) -> dict:
-    """{notebook: number of cells that raised} for the data-driven notebooks run on ``folder``'s rig."""
+    """{notebook: (cells that raised, solution checks not "correct")} for the data-driven notebooks run on
+    ``folder``'s rig (a solution cell's ``check`` on the student's own rig must say correct)."""
     import nbformat
     from nbclient import NotebookClient
 
@@ -89,8 +90,14 @@ def execute(folder: Path, course: Path) -> dict:
         client = NotebookClient(nb, timeout=900, allow_errors=True, kernel_name="python3",
                                 resources={"metadata": {"path": str((course / name).parent)}})
         client.execute(env={**os.environ, rig.VIRTUAL_DIR_ENV: str(folder), "MPLBACKEND": "Agg"})
-        out[name] = sum(1 for c in nb.cells if c.cell_type == "code"
-                        and any(o.get("output_type") == "error" for o in c.get("outputs", [])))
+        outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+        texts = [o.get("text", "") + "".join(o.get("data", {}).get("text/plain", "")) for o in outputs]
+        raised = sum(1 for c in nb.cells if c.cell_type == "code"
+                     and any(o.get("output_type") == "error" for o in c.get("outputs", [])))
+        wrong = sum(1 for t in texts for line in t.splitlines()
+                    if line.startswith("Exercise ") and ": correct" not in line and "not answered yet" not in line
+                    and "open exercise" not in line)
+        out[name] = (raised, wrong)
     return out
 
 
@@ -123,7 +130,7 @@ def main() -> int:
                 failures[sid] = bad
             if k < a.execute:
                 raised = execute(folder, REPO / "notebooks")
-                print(f"{sid}: cells raising {raised}", flush=True)
+                print(f"{sid} (draw {v.draw}): (cells raising, solution checks not correct) {raised}", flush=True)
             if (k + 1) % 20 == 0:
                 print(f"[{k + 1}/{a.n}] {(time.monotonic() - t0) / (k + 1):.1f} s per student", flush=True)
         elapsed = time.monotonic() - t0
