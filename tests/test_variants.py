@@ -385,3 +385,18 @@ def test_notebook_06s_k1_lesson_holds_on_a_students_rig_and_fails_without_fricti
     alice = shipped.replace(params=rigs["alice"][0].params)
     assert _five_step_M_spread(shipped) > 0.02 and _five_step_M_spread(alice) > 0.02
     assert _five_step_M_spread(alice.replace(cart_coulomb_N=0.0, dead_zone_V=0.0)) < 0.02
+
+
+def test_l3s_band_fails_at_the_smallest_gain_and_the_variant_answers_need_six_figures(rigs):
+    """L3's 12 % band on μ holds at K1 = 50 on the shipped rig and fails at K1 = 20 (the friction's
+    bias); a variant answer rounded to four figures is refused where six figures pass."""
+    errs = {}
+    for K1 in (20.0, 50.0):
+        log = rig.read_log(rig.recording_or_virtual("cart_position_step", K1=K1))
+        est = invpend.estimate_cart_step(log.t, log.x, K1=K1, G=rig.force_per_volt(log)[0], step=log.header["step_m"])
+        errs[K1] = est.mu / log.true_params.mu - 1
+    assert abs(errs[50.0]) < 0.12 < abs(errs[20.0]), errs
+    v, folder = rigs["alice"]
+    with V.recordings(v, folder):
+        key = float(expected("L1.2"))
+        assert check("L1.2", float(f"{key:.6g}")).ok and not check("L1.2", float(f"{key:.4g}")).ok
