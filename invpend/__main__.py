@@ -58,7 +58,7 @@ def _replicate(args) -> int:
     try:
         table1 = table1_from_settings(args.set or (), args.table1)
     except (OSError, ValueError, TypeError) as exc:
-        print(f"replicate: error: {exc}", file=sys.stderr)
+        error_line("replicate", exc)
         return 2
     return run_cli(Path(args.report_dir), force=args.force, table1=table1)
 
@@ -141,7 +141,7 @@ def _record(args) -> int:
         path, complete = record(args.port, args.kind, seconds=args.seconds, baud=args.baud, out_dir=args.out_dir,
                                 timeout=args.timeout)
     except (PortError, ProtocolError) as exc:
-        print(f"python -m invpend record: error: {exc}", file=sys.stderr)
+        error_line("record", exc)
         return 2
     print(path)
     return 0 if complete else 1

@@ -240,3 +240,14 @@ def test_a_command_that_ignores_ctrl_c_keeps_it_ignored_while_the_process_ends(m
         signal.signal(signal.SIGINT, before)
     monkeypatch.setattr(cli, "_make_data", lambda args: 0)
     assert cli.main(["make-data"]) == 0 and signal.getsignal(signal.SIGINT) == before
+
+
+def test_a_bad_table1_setting_has_the_one_error_form(tmp_path, capsys):
+    """``replicate --set`` and ``--table1`` refusals print the same one line as every command's errors (they printed
+    ``replicate: error:`` before)."""
+    assert main(["replicate", "--set", "J=-1", "--report-dir", str(tmp_path / "r")]) == 2
+    assert capsys.readouterr().err == "python -m invpend replicate: error: J must be positive, got -1.0\n"
+    assert main(["replicate", "--table1", str(tmp_path / "none.csv"), "--report-dir", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"python -m invpend replicate: error: --table1 {tmp_path / 'none.csv'}: cannot read it (No such file or directory)\n"
+    assert not (tmp_path / "r").exists()

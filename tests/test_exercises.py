@@ -240,6 +240,17 @@ def test_slip_detector_flips_at_its_tolerance():
     assert checks.compare_numeric(1.0 + 0.5e-6, 1.0, rtol=1e-6)[0]
 
 
+def test_a_complex_answer_to_a_real_question_is_named_and_a_rounding_size_imaginary_part_is_not():
+    """A pole taken for a damping ratio (0.0112 + 0.001j): "a real number is asked", not "your value is not right";
+    np.roots' real root with an imaginary part of rounding size is judged by its value, as a float is."""
+    key = expected("05.2")
+    fb = check("05.2", complex(key, 0.001))
+    assert not fb.ok and "a real number is asked, got the complex number 0.0112" in str(fb)
+    assert check("05.2", complex(key, 1e-18)).ok and check("05.2", complex(key, 0.0)).ok
+    assert not check("05.2", complex(1.1 * key, 1e-18)).ok
+    assert checks.compare_numeric(1 + 2j, 1 + 2j)[0]  # a complex key takes a complex answer
+
+
 # --- the older self-checks --------------------------------------------------------------------
 
 

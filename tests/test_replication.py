@@ -13,6 +13,7 @@ import ast
 import dataclasses
 import json
 import math
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -601,6 +602,36 @@ def test_not_computable_is_shown_and_not_counted():
     assert rep.render._png_or_none("identification", rep.Context())[:4] == b"\x89PNG"
 
 
+def test_a_plant_too_light_to_control_makes_the_placing_claims_not_computable():
+    """m = 1e-30 kg (a referee's extreme): the pendulum no longer couples to the cart, (A, B) is uncontrollable in
+    floating point, and the claims that place poles on that Table 1 are not computable (they raised before);
+    as printed they compute."""
+    from invpend.control.design import PlacementError, place_gains
+    from invpend.plant.model import linear_model
+
+    q = paper.table1().replace(m=1e-30)
+    with pytest.raises(PlacementError, match="must be controllable"):
+        place_gains(*linear_model(q), paper.table2()[1].poles)
+    ids = ("sec6-speed-vs-effort", "sec8-J-sensitivity")
+    ctx = rep.Context(q)
+    out = [rep.context._run(rep.claim(cid), ctx, True) for cid in ids]
+    assert [o.status for o in out] == [rep.NOT_COMPUTABLE] * 2
+    assert all("must be controllable" in o.result.computed for o in out)
+    assert rep.NOT_COMPUTABLE not in _statuses(rep.Context(), ids).values()
+
+
+def test_a_plant_too_stiff_for_the_simulation_makes_its_experiments_not_computable():
+    """μ × 1e6 and ε × 2e4 (a referee's extremes): the simulation's RK4 step is unstable on that plant, so Table 3's
+    claims are not computable (they raised, or were judged on a blown-up run, before) and the hanging-pendulum
+    figure is left out (it ended `replicate` with a math domain error); as printed both compute."""
+    ctx = rep.Context(paper.table1().replace(mu=1e6))
+    o = rep.context._run(rep.claim("table3-case1"), ctx, True)
+    assert o.status == rep.NOT_COMPUTABLE and "RK4 steps of 0.00183 s are unstable" in o.result.computed
+    assert rep.render._png_or_none("pendulum", rep.Context(paper.table1().replace(eps=1e3))) is None
+    assert rep.render._png_or_none("pendulum", rep.Context())[:4] == b"\x89PNG"
+    assert rep.NOT_COMPUTABLE not in _statuses(rep.Context(), ["table3-case1"]).values()
+
+
 def test_a_fall_is_a_result_not_an_error():
     """m × 0.01: the re-placed gains do not hold the nonlinear pendulum from a 0.1 rad tilt; Table 3's model says when
     it falls and its claims are not reproduced; as printed every case stands."""
@@ -628,6 +659,30 @@ def test_cli_takes_a_perturbed_table1_and_names_it(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "invpend", "replicate", "--set", "eps=oops", "--report-dir",
                            str(tmp_path / "r")], capture_output=True, text=True, cwd=tmp_path, timeout=600)
     assert proc.returncode == 2 and "--set eps must be a number" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_table1_file_from_a_spreadsheet_is_read_and_a_slip_in_it_is_refused_naming_the_line(tmp_path):
+    """A referee's CSV: a byte-order mark (a spreadsheet's UTF-8 export) is read; a misspelt symbol (its value would
+    have stayed as printed without a word), a symbol given twice, a binary or oversized file and a folder are each
+    refused in one line naming the file (and the line)."""
+    from invpend.course.replication.render import table1_from_settings
+
+    def table1_of(name, data: bytes):
+        f = tmp_path / name
+        f.write_bytes(data)
+        return table1_from_settings((), f)
+
+    plain = table1_of("plain.csv", b"symbol,value_si\nJ,0.00093\nzeta,0.5\nK1,50\n")
+    assert plain.J == 0.00093 and table1_of("bom.csv", b"\xef\xbb\xbfsymbol,value_si\nJ,0.00093\n") == plain
+    for name, data, words in (
+            ("typo.csv", b"symbol,value_si\nJ,0.00093\nepsilon,0.001\n", "typo.csv line 3: unknown symbol 'epsilon'"),
+            ("twice.csv", b"symbol,value_si\nJ,0.00093\nm,0.07\nJ,0.002\n", "twice.csv line 4: J given again (first on line 2)"),
+            ("binary.csv", b"symbol,value_si\nJ,\xff\xfe\n", "binary.csv: not a UTF-8 text file (byte 0xff at offset 18)"),
+            ("huge.csv", b"symbol,value_si\n" + b"K1,50\n" * 200_000, "huge.csv: 1,200,016 bytes is not a Table 1 CSV")):
+        with pytest.raises(ValueError, match=re.escape(words)):
+            table1_of(name, data)
+    with pytest.raises(OSError, match="cannot read it"):
+        table1_from_settings((), tmp_path)
 
 
 def _statuses(ctx, ids):

@@ -560,3 +560,21 @@ def test_a_log_kind_is_one_record_that_the_reader_store_virtual_rig_and_shipped_
     assert rig.list_logs("cart_coast", tmp_path) == [tmp_path / "a.csv"]
     with pytest.raises(LogFormatError, match="voltage_V"):  # the record's keys are required
         write_log(tmp_path / "b.csv", {k: v for k, v in header.items() if k != "voltage_V"}, _step_columns())
+
+
+def test_the_virtual_rig_refuses_a_plant_too_stiff_for_its_step():
+    """ε = 1000 kg m²/s and μ = 1e6 N s/m (a Table 1 perturbed by a referee): the hanging pendulum's fastest mode,
+    2.75e5 1/s, makes the rig's 0.5-ms RK4 steps blow up (a math domain error from sin(inf) before); refused naming
+    max_step_s in the swing, the cart's paths (5.8e4 1/s) and the stepped rig. The shipped rig's settings pass."""
+    from invpend.plant.numerics import UnstableStep
+
+    stiff = rig.VIRTUAL_RIG.replace(params=rig.TRUE_PARAMS.replace(eps=1e3, mu=1e6))
+    with pytest.raises(UnstableStep, match="^max_step_s: RK4 steps of .* rate of 2.7.e\\+05 1/s"):
+        rig.simulate_experiment("pendulum_swing", stiff, duration=1.0)
+    with pytest.raises(UnstableStep, match="^max_step_s: "):
+        rig.simulate_experiment("cart_constant_voltage", stiff)
+    with pytest.raises(UnstableStep, match="^max_step_s: "):
+        rig.SteppedRig(stiff)
+    header, columns = rig.simulate_experiment("pendulum_swing", rig.VIRTUAL_RIG, duration=1.0)
+    assert np.isfinite(columns["theta"]).all()
+    rig.SteppedRig(rig.VIRTUAL_RIG)

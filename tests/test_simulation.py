@@ -987,3 +987,25 @@ def test_the_numerics_name_a_malformed_matrix_or_index(plant):
     # the good arguments: B as (4,) or (4, 1) gives the same Γ
     np.testing.assert_array_equal(numerics.zoh(A, B[:, 0], DT)[1], numerics.zoh(A, B, DT)[1])
     assert numerics.run_around([True, True, False], 0) == (0, 1)
+
+
+def test_a_plant_too_stiff_for_the_rk4_step_is_refused_naming_the_step(plant, K2):
+    """ε × 1000 (a referee's perturbation of Table 1): the pendulum's damped mode has a rate of 1.35e4 1/s, and
+    RK4 steps of 1.83 ms (two per 3.66-ms sample) would blow the run up; refused before the run, naming the setting
+    and a step that works. The flip: that step runs, and the shipped plant runs at the default."""
+    from invpend.plant.model import fastest_rate
+    from invpend.plant.numerics import RK4_STABILITY_LIMIT, UnstableStep
+
+    p = plant[0]
+    stiff = p.replace(eps=1000 * p.eps)
+    rate = fastest_rate(stiff)
+    assert 1.3e4 < rate < 1.4e4 and fastest_rate(p) * DT / 2 < 0.1
+    with pytest.raises(UnstableStep, match=r"^max_step: RK4 steps of 0.00183 s are unstable .* steps below 0.00021 s"):
+        simulate(stiff, K2, DT, 0.5, [0, 0.05, 0, 0])
+    with pytest.raises(UnstableStep, match="^substeps: "):
+        simulate(stiff, K2, DT, 0.5, [0, 0.05, 0, 0], substeps=10)
+    with pytest.raises(UnstableStep, match="^run 1 of the batch: max_step: "):
+        simulate_batch([p, stiff], K2, DT, 0.5, [0, 0.05, 0, 0])
+    r = simulate(stiff, K2, DT, 0.5, [0, 0.05, 0, 0], max_step=0.9 * RK4_STABILITY_LIMIT / rate)
+    assert not r.diverged and np.isfinite(r.states).all()
+    assert not simulate(p, K2, DT, 0.5, [0, 0.05, 0, 0]).diverged

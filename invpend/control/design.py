@@ -151,8 +151,8 @@ def _from_control(K_control) -> np.ndarray:
 # ----------------------------------------------------------------------------- pole placement
 
 class PlacementError(ValueError):
-    """:func:`place_gains` cannot place the poles in floating point (the gains overflow, or the eigenvalues of
-    A + B K miss the poles by more than :data:`POLE_RTOL`)."""
+    """:func:`place_gains` cannot place the poles: (A, B) is not controllable in floating point, or the gains
+    overflow, or the eigenvalues of A + B K miss the poles by more than :data:`POLE_RTOL`."""
 
 
 POLE_RTOL = 1e-6
@@ -191,10 +191,10 @@ def _controllability_margin(A, b, form=None):
 
 
 def _require_controllable(A, b, form=None) -> None:
-    """ValueError unless (A, b) is controllable: :func:`_controllability_margin` at least 1e-10."""
+    """PlacementError (a ValueError) unless (A, b) is controllable: :func:`_controllability_margin` at least 1e-10."""
     margin = _controllability_margin(A, b, form)
     if margin < 1e-10:
-        raise ValueError(f"(A, B) must be controllable; its controller-Hessenberg form has a relative "
+        raise PlacementError(f"(A, B) must be controllable; its controller-Hessenberg form has a relative "
                          f"subdiagonal of {margin:.2g} (numerically zero), so some mode cannot be moved")
 
 
@@ -367,9 +367,10 @@ def place_gains(A, B, poles) -> np.ndarray:
     ------
     ValueError
         If A is not square or not finite, B is not a single finite column of matching length,
-        the number of poles is not n, the poles are not closed under conjugation, (A, B) is
-        not controllable, the gains overflow a float, or they do not place the poles in floating
-        point (:func:`check_placement` above ``POLE_RTOL``).
+        the number of poles is not n, or the poles are not closed under conjugation.
+    PlacementError
+        A ValueError: if (A, B) is not controllable in floating point, the gains overflow a float,
+        or they do not place the poles (:func:`check_placement` above ``POLE_RTOL``).
 
     Examples
     --------

@@ -678,8 +678,11 @@ def nonlinear_state_derivative() -> sp.Matrix:
 def jacobian_state_matrices() -> tuple:
     """A and B as the Jacobian of the nonlinear model at the upright equilibrium.
 
-    ∂f/∂x and ∂f/∂v of :func:`nonlinear_state_derivative` at x = 0, v = 0; this route skips
-    (15)-(22) altogether and must give (23)-(24) with the corrected Δ.
+    ∂f/∂x and ∂f/∂v at x = 0, v = 0 of the model of :func:`nonlinear_state_derivative`, whose
+    accelerations are M(θ)⁻¹ r (:func:`mass_matrix_form`). By the product rule their derivative
+    is ∂(M⁻¹) r + M⁻¹ ∂r, and r = 0 at the equilibrium, so it is M(0)⁻¹ ∂r there: the same
+    matrices as differentiating the solved accelerations, without their large quotients. This
+    route skips (15)-(22) altogether and must give (23)-(24) with the corrected Δ.
 
     Returns
     -------
@@ -687,11 +690,17 @@ def jacobian_state_matrices() -> tuple:
     B : sympy.Matrix (4, 1)
     """
     s = symbols()
-    f = nonlinear_state_derivative()
-    X = sp.Matrix(s.state_symbols)
+    mass, rhs = mass_matrix_form(drive=True)
+    xd, thd = _d(s.x).doit(), _d(s.theta).doit()
+    to_plain = {s.x: s.X1, s.theta: s.X2}
+    rhs = rhs.subs({xd: s.X3, thd: s.X4}).subs(to_plain)
     at0 = {**{xi: 0 for xi in s.state_symbols}, s.v: 0}
-    A = f.jacobian(X).subs(at0).applyfunc(_simplify)
-    B = f.jacobian([s.v]).subs(at0).applyfunc(_simplify)
+    if not is_zero(rhs.subs(at0)):  # pragma: no cover - the model's own equilibrium
+        raise ValueError("x = 0, v = 0 is not an equilibrium of the nonlinear model")
+    mass0_inv = mass.subs(to_plain).subs(at0).inv()
+    kinematics = sp.Matrix([[0, 0, 1, 0], [0, 0, 0, 1]])
+    A = sp.Matrix.vstack(kinematics, mass0_inv * rhs.jacobian(s.state_symbols).subs(at0)).applyfunc(_simplify)
+    B = sp.Matrix.vstack(sp.zeros(2, 1), mass0_inv * rhs.jacobian([s.v]).subs(at0)).applyfunc(_simplify)
     return sp.ImmutableMatrix(A), sp.ImmutableMatrix(B)
 
 

@@ -3,6 +3,7 @@
 Contents
 --------
 linear_model        A, B of eqs. (23)-(24) (the one numeric statement of them)
+fastest_rate        the largest |eigenvalue| of that A: how short an integration step the plant needs
 dynamics_kernel     the mass-matrix form of eqs. (1)-(4) with (12): the one nonlinear kernel
 nonlinear_dynamics  d(state)/dt from it, batched
 MassMatrixForm      the constants that kernel uses
@@ -21,7 +22,7 @@ import numpy as np
 from invpend.base.checks import non_negative as _nonneg, positive as _positive
 from invpend.plant.params import PendulumParams, require_params as _check_params
 
-__all__ = ["linear_model", "nonlinear_dynamics", "dynamics_kernel", "MassMatrixForm", "period_from_inertia",
+__all__ = ["linear_model", "fastest_rate", "nonlinear_dynamics", "dynamics_kernel", "MassMatrixForm", "period_from_inertia",
            "pendulum_damping_ratio"]
 
 
@@ -62,6 +63,26 @@ def linear_model(params: PendulumParams) -> tuple[np.ndarray, np.ndarray]:
     )
     B = np.array([[0.0], [0.0], [p.inertia_pivot * p.G / d], [-mL * p.G / d]])
     return A, B
+
+
+def fastest_rate(params: PendulumParams) -> float:
+    """The largest |λ| [1/s] over the eigenvalues λ of A of eq. (23): the plant's fastest mode.
+
+    A fixed-step integrator needs steps short against 1/|λ| (:func:`invpend.plant.numerics.require_stable_step`);
+    a viscous friction μ or ε far above the paper's makes |λ| large (a stiff plant).
+
+    ``params``: the PendulumParams.
+
+    Examples
+    --------
+    >>> from invpend.plant import paper
+    >>> round(fastest_rate(paper.table1()), 1)   # ε = 0.049: the pendulum's damped mode
+    15.9
+    >>> round(fastest_rate(paper.table1().replace(eps=4.9)))   # ε × 100
+    1354
+    """
+    A, _ = linear_model(params)
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -4,6 +4,7 @@ Contents
 --------
 rk4_step    one step of the classical fourth-order Runge-Kutta method on a tuple of states
 rk4_stepper that step generated for a number of components and inputs, to bind once
+require_stable_step  refuse an RK4 step too long for the fastest mode of the system it integrates
 expm        the matrix exponential (``scipy.linalg.expm``)
 zoh         a linear plant sampled through a zero-order hold: Φ = exp(AΔt), Γ = ∫ exp(As) ds B
 run_around  the ends of the run of True values of a grid scan that contains a given index
@@ -18,7 +19,8 @@ import numpy as np
 
 from invpend.base.checks import positive as _positive, real_array, short_repr
 
-__all__ = ["rk4_step", "rk4_stepper", "expm", "zoh", "run_around", "backward_differences"]
+__all__ = ["rk4_step", "rk4_stepper", "RK4_STABILITY_LIMIT", "UnstableStep", "require_stable_step", "expm", "zoh",
+           "run_around", "backward_differences"]
 
 
 def backward_differences(yx, yth, prev, dt):
@@ -91,6 +93,37 @@ def rk4_stepper(n: int, n_args: int = 0):
     namespace = {}
     exec(compile(source, f"<rk4_step, {n} components>", "exec"), namespace)
     return namespace["step"]
+
+
+RK4_STABILITY_LIMIT = 2.78
+"""Largest h |λ| for which a fixed RK4 step of length h is stable on a mode of rate |λ| in every direction of the
+left half-plane that matters here: the region reaches 2.785 on the negative real axis and 2.828 on the imaginary
+one. Beyond it the integrated state grows by a factor per step where the plant's decays: the run blows up."""
+
+
+class UnstableStep(ValueError):
+    """A fixed RK4 step too long for the fastest mode of the system it integrates (h |λ| beyond
+    :data:`RK4_STABILITY_LIMIT`): the integration would blow up instead of following the plant."""
+
+
+def require_stable_step(h: float, rate: float, what: str) -> None:
+    """:class:`UnstableStep` naming ``what`` unless RK4 steps of ``h`` [s] are stable on a mode of ``rate`` [1/s].
+
+    ``rate`` is the largest |λ| of the system's linearisation (a stiff plant, e.g. a viscous friction far above
+    the paper's, has a large one); ``what`` names the setting that sets the step, for the message.
+
+    Examples
+    --------
+    >>> require_stable_step(0.002, 16.0, "max_step")     # the paper's plant: h |λ| = 0.03
+    >>> require_stable_step(0.002, 1.0e4, "max_step")
+    Traceback (most recent call last):
+    ...
+    invpend.plant.numerics.UnstableStep: max_step: RK4 steps of 0.002 s are unstable on this plant, whose fastest mode has a rate of 1e+04 1/s (h |λ| = 20 > 2.78); steps below 0.00028 s are stable
+    """
+    if not h * rate <= RK4_STABILITY_LIMIT:
+        raise UnstableStep(f"{what}: RK4 steps of {h:.3g} s are unstable on this plant, whose fastest mode has a "
+                           f"rate of {rate:.3g} 1/s (h |λ| = {h * rate:.3g} > {RK4_STABILITY_LIMIT}); steps below "
+                           f"{RK4_STABILITY_LIMIT / rate:.2g} s are stable")
 
 
 def expm(M) -> np.ndarray:

@@ -44,8 +44,8 @@ import numpy as np
 
 from invpend.plant import paper
 from invpend.base.checks import real_vector as _real_vector
-from invpend.plant.model import MassMatrixForm, dynamics_kernel, pendulum_damping_ratio, period_from_inertia
-from invpend.plant.numerics import rk4_step, rk4_stepper
+from invpend.plant.model import MassMatrixForm, dynamics_kernel, fastest_rate, pendulum_damping_ratio, period_from_inertia
+from invpend.plant.numerics import require_stable_step, rk4_step, rk4_stepper
 from invpend.plant.hardware import Converter
 from invpend.plant.params import PendulumParams
 from invpend.plant.params import require_params
@@ -184,9 +184,17 @@ _ONE = Ops(scalar=True)
 _rk4_pair = rk4_stepper(2)
 
 
-def _substeps(dt, max_step) -> int:
-    """The number of equal RK4 steps per sample of period ``dt``, none longer than ``max_step``."""
-    return max(1, math.ceil(dt / max_step - 1e-9))
+def _substeps(dt, max_step, rate) -> int:
+    """The number of equal RK4 steps per sample of period ``dt``, none longer than ``max_step``; UnstableStep
+    naming max_step_s when those steps are too long for the plant's fastest mode, of ``rate`` [1/s]."""
+    n = max(1, math.ceil(dt / max_step - 1e-9))
+    require_stable_step(dt / n, rate, "max_step_s")
+    return n
+
+
+def _rate(a2, a1, a0) -> float:
+    """The fastest mode [1/s] of a2 y'' + a1 y' + a0 y = 0: the largest |root|."""
+    return float(np.max(np.abs(np.roots([a2, a1, a0]))))
 
 
 def _swing_path(rig: VirtualRig, flags, inputs, n_samples):
@@ -205,7 +213,7 @@ def _swing_path(rig: VirtualRig, flags, inputs, n_samples):
             torque -= tc * tanh(w / s)  # the Coulomb part of invpend.plant.hardware.friction_force
         return w, torque / inertia
 
-    nsub = _substeps(rig.sampling_period_s, rig.max_step_s)
+    nsub = _substeps(rig.sampling_period_s, rig.max_step_s, _rate(inertia, eps, mgl))
     h = rig.sampling_period_s / nsub
     phi, w = float(inputs["release_angle"]), 0.0
     out_phi = np.empty(n_samples)
@@ -263,7 +271,8 @@ def _cart_paths(rig: VirtualRig, kind, flags, inputs, n_samples, x_noise_m):
             return xd, force / mass
         return f
 
-    nsub = _substeps(rig.sampling_period_s, rig.max_step_s)
+    stiffness = G * K1 if closed and not sampled else 0.0  # the continuous position loop's spring [N/m]
+    nsub = _substeps(rig.sampling_period_s, rig.max_step_s, _rate(mass, mu, stiffness))
     h = rig.sampling_period_s / nsub
     xs_out = np.empty((n_runs, n_samples))
     xd_out = np.empty((n_runs, n_samples))
@@ -754,7 +763,7 @@ class SteppedRig:
         self.rng = np.random.default_rng(seed)
         self.v = 0.0
         self.t = 0.0
-        self.nsub = _substeps(self.dt, settings.max_step_s)
+        self.nsub = _substeps(self.dt, settings.max_step_s, fastest_rate(settings.params))
         self.kernel = dynamics_kernel(MassMatrixForm.of(settings.params), sin=math.sin, cos=math.cos)
 
     def read(self) -> tuple[int, int]:

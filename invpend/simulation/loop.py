@@ -16,8 +16,8 @@ import numpy as np
 
 from invpend.base.checks import command, commands, short_repr
 from invpend.base.checks import real_numbers
-from invpend.plant.model import linear_model
-from invpend.plant.numerics import backward_differences
+from invpend.plant.model import fastest_rate, linear_model
+from invpend.plant.numerics import backward_differences, require_stable_step
 from invpend.simulation.linear import observer_matrices
 from invpend.simulation.options import LoopOptions
 from invpend.simulation.plant import Ops, Plant
@@ -138,6 +138,17 @@ class _Log:
         return self.arr
 
 
+def _require_stable_steps(params_list, h, what):
+    """UnstableStep (naming ``what``, and the run of a batch) unless RK4 steps of h [s] are stable on every plant."""
+    for i, p in enumerate(params_list):
+        try:
+            require_stable_step(h, fastest_rate(p), what)
+        except ValueError as exc:
+            if len(params_list) == 1:
+                raise
+            raise type(exc)(f"run {i} of the batch: {exc}") from None
+
+
 class Loop:
     """The state and the stages of a group of runs with the same sampling period.
 
@@ -157,6 +168,7 @@ class Loop:
         self.n_int, self.frac = o.actuator.delay_samples(dt)
         self.substeps = o.timing.steps(dt)
         _check_size(self.n, B, self.substeps, self.frac, self.n_int)
+        _require_stable_steps(params_list, dt / self.substeps, "substeps" if o.timing.substeps else "max_step")
         self.plant = Plant(params_list, o.friction, self.ops)
         self.K = tuple(self.col(K[:, i]) for i in range(4))
         self.adc = o.sensors.adc or (None, None)

@@ -180,6 +180,9 @@ def compare_numeric(answer, expected, rtol: float = 1e-6, atol: float = 0.0, pla
     a = a.reshape(()).item()
     if not np.isfinite(a):
         return False, "your answer is NaN or infinite"
+    # an imaginary part of rounding size (a root of a real polynomial, say) is let through to the comparison
+    if isinstance(a, complex) and abs(a.imag) > 1e-9 * abs(a) and not np.iscomplexobj(expected):
+        return False, f"a real number is asked, got the complex number {a:.6g}"
     e = e0 = complex(expected) if np.iscomplexobj(expected) else float(expected)
     e = complex(_nearest(a, e, upper)) if np.iscomplexobj(e) else float(_nearest(a, e, upper))
     ok, q = _allowed(a, e, rtol, atol, places, answer)

@@ -34,6 +34,7 @@ from invpend.plant.derivation import state_matrices_function
 from invpend.control.design import PlacementError, place_gains
 from invpend.analysis.estimation import table1_consistency
 from invpend.plant.model import linear_model
+from invpend.plant.numerics import UnstableStep
 from invpend.plant.params import PendulumParams
 from invpend.course.replication.core import NOT_COMPUTABLE, Counterfactual, NotComputable, Outcome, Result, claims, claim
 from invpend.control.table2_inverse import InfeasibleFit, design_plant
@@ -350,10 +351,11 @@ def not_computable(reason: str) -> Result:
                   values={"reason": reason})
 
 
-NOT_COMPUTABLE_ERRORS = (NotComputable, PlacementError, InfeasibleFit)
-"""What a check may raise when its computation cannot be carried out for the inputs: NotComputable, and the
-numerical refusals of the package it calls (design.PlacementError: poles not placed in floating point;
-table2.InfeasibleFit: no feasible fit). Anything else is an error of the check."""
+NOT_COMPUTABLE_ERRORS = (NotComputable, PlacementError, InfeasibleFit, UnstableStep)
+"""What a check (or a figure) may raise when its computation cannot be carried out for the inputs: NotComputable,
+and the numerical refusals of the package it calls (design.PlacementError: a plant not controllable in floating
+point, or poles not placed; table2.InfeasibleFit: no feasible fit; numerics.UnstableStep: a plant too stiff for
+the simulation's fixed RK4 step). Anything else is an error of the check."""
 
 
 def _run(claim_obj, ctx, raise_errors):

@@ -9,6 +9,7 @@ directory (:func:`write_report`).
 
 from __future__ import annotations
 
+import csv
 import json
 import sys
 import time
@@ -25,7 +26,7 @@ from invpend.course.plots import figure6, metric_bars, time_histories
 from invpend.course.replication.claims.experiments import dead_zone, experiment_loop, fig6, sampling_periods, table3
 from invpend.course.replication.claims.printed_ab import _ENTRIES
 from invpend.course.replication.claims.table1 import implied
-from invpend.course.replication.context import Context, _run, evaluate_all, evaluate_in
+from invpend.course.replication.context import NOT_COMPUTABLE_ERRORS, Context, _run, evaluate_all, evaluate_in
 from invpend.course.replication.core import (AFTER_CORRECTION, COUNTED_KINDS, DEFINITION, HYPOTHESIS, KINDS, NEEDS_RIG,
                                       NOT_COMPUTABLE, NOT_REPRODUCED, STATUSES, NotComputable, Outcome, claim, claims,
                                       fmt)
@@ -530,7 +531,7 @@ def _png_or_none(name: str, ctx):
     """The figure's PNG, or None when what it draws is not computable for the context's Table 1."""
     try:
         return _png(name, ctx)
-    except NotComputable:
+    except NOT_COMPUTABLE_ERRORS:
         return None
 
 
@@ -650,28 +651,19 @@ def table1_from_settings(settings=(), path=None):
     """The Table 1 of ``python -m invpend replicate --table1 FILE --set NAME=VALUE ...``.
 
     ``path``: a CSV with the columns ``symbol`` and ``value_si`` (the layout of the package's
-    ``data/paper/table1.csv``; rows of other symbols, such as ζ and K1, are ignored); ``settings``: strings
-    ``NAME=VALUE`` (NAME one of :data:`TABLE1_FIELDS`, VALUE in SI units), applied after the file. None when
-    neither changes anything.
+    ``data/paper/table1.csv``, UTF-8 with or without a byte-order mark, as a spreadsheet saves it; its other rows,
+    ζ and K1, are ignored); ``settings``: strings ``NAME=VALUE`` (NAME one of :data:`TABLE1_FIELDS`, VALUE in SI
+    units), applied after the file. None when neither changes anything.
 
     Raises
     ------
     ValueError
-        A setting not of the form NAME=VALUE, an unknown name, a value that is not a number, a file without
-        those columns, or values that :class:`invpend.PendulumParams` refuses (the message names the value).
+        A setting not of the form NAME=VALUE, an unknown name, a value that is not a number, a file that is not a
+        small UTF-8 CSV with those columns, a symbol that is neither a field nor one of table1.csv's other rows (a
+        misspelt one would leave its value as printed without a word), a symbol given twice, or values that
+        :class:`invpend.PendulumParams` refuses (the message names the value).
     """
-    import csv
-
-    changes = {}
-    if path is not None:
-        with open(path, newline="", encoding="utf-8") as fh:
-            reader = csv.DictReader(fh)
-            if not reader.fieldnames or not {"symbol", "value_si"} <= set(reader.fieldnames):
-                raise ValueError(f"--table1 {path}: the CSV must have the columns symbol and value_si "
-                                 f"(as data/paper/table1.csv), got {reader.fieldnames}")
-            for row in reader:
-                if row["symbol"] in TABLE1_FIELDS:
-                    changes[row["symbol"]] = _number(f"--table1 {path}: {row['symbol']}", row["value_si"])
+    changes = _table1_file(path) if path is not None else {}
     for item in settings:
         name, sep, value = str(item).partition("=")
         name = name.strip()
@@ -681,6 +673,45 @@ def table1_from_settings(settings=(), path=None):
     if not changes:
         return None
     return paper.table1().replace(**changes)
+
+
+_TABLE1_FILE_MAX_BYTES = 1_000_000
+"""Largest --table1 file read (the package's table1.csv is 2 kB): anything larger is not a Table 1."""
+
+
+def _table1_file(path) -> dict:
+    """{field: value} of a --table1 CSV (see :func:`table1_from_settings`), line numbers in every refusal."""
+    what = f"--table1 {path}"
+    try:
+        size = Path(path).stat().st_size
+        if size > _TABLE1_FILE_MAX_BYTES:
+            raise ValueError(f"{what}: {size:,} bytes is not a Table 1 CSV (at most {_TABLE1_FILE_MAX_BYTES:,})")
+        text = Path(path).read_bytes().decode("utf-8-sig")
+    except OSError as exc:
+        raise type(exc)(f"{what}: cannot read it ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{what}: not a UTF-8 text file (byte {exc.object[exc.start]:#04x} at offset "
+                         f"{exc.start})") from None
+    reader = csv.DictReader(text.splitlines())
+    if not reader.fieldnames or not {"symbol", "value_si"} <= set(reader.fieldnames):
+        raise ValueError(f"{what}: the CSV must have the columns symbol and value_si (as data/paper/table1.csv), "
+                         f"got {reader.fieldnames}")
+    others = {r["symbol"] for r in paper.table1_rows()} - set(TABLE1_FIELDS)
+    changes, lines = {}, {}
+    try:
+        for row in reader:
+            symbol, line = (row["symbol"] or "").strip(), reader.line_num
+            if symbol in others:
+                continue
+            if symbol not in TABLE1_FIELDS:
+                raise ValueError(f"{what} line {line}: unknown symbol {symbol!r} (one of {', '.join(TABLE1_FIELDS)}, "
+                                 f"or {', '.join(sorted(others))}, which are ignored)")
+            if symbol in changes:
+                raise ValueError(f"{what} line {line}: {symbol} given again (first on line {lines[symbol]})")
+            changes[symbol], lines[symbol] = _number(f"{what} line {line}: {symbol}", row["value_si"]), line
+    except csv.Error as exc:
+        raise ValueError(f"{what} line {reader.line_num}: {exc}") from None
+    return changes
 
 
 def _number(what: str, text: str) -> float:
