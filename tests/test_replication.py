@@ -632,6 +632,27 @@ def test_a_plant_too_stiff_for_the_simulation_makes_its_experiments_not_computab
     assert rep.NOT_COMPUTABLE not in _statuses(rep.Context(), ["table3-case1"]).values()
 
 
+def test_a_wobble_without_a_period_says_so_instead_of_nan():
+    """M × 100: the model's dead-zone wobble over t ≥ 8 s is not periodic; the claim says "no period (not periodic)"
+    (it printed "period nan s" in the report, on 10 of the 50 points of the full perturbation grid); as printed it
+    has a period."""
+    out = rep.context._run(rep.claim("deadzone-wobble"), rep.Context(_perturbed("M", 100)), True)
+    text = " ".join([out.result.computed, *out.result.evidence])
+    assert "no period (not periodic)" in out.result.computed and not re.search(r"\bnan\b", text)
+    printed = rep.context._run(rep.claim("deadzone-wobble"), rep.Context(), True)
+    assert re.search(r"period \d+(\.\d+)? s", printed.result.computed) and "no period" not in printed.result.computed
+
+
+def test_the_printed_matrices_inverted_with_a_perturbed_l_say_no_plant_instead_of_nan():
+    """L × 10: inverting the printed (23)-(24) with that L needs a negative J, so (24) predicts no B4; the evidence
+    says so (it printed "B4 would then be nan"); as printed it predicts a number."""
+    out = rep.context._run(rep.claim("printedAB-structure"), rep.Context(_perturbed("L", 10)), True)
+    line = next(e for e in out.result.evidence if "params_implied_by_printed_matrices" in e)
+    assert "no physical plant has these values" in line and not re.search(r"\bnan\b", line)
+    printed = rep.context._run(rep.claim("printedAB-structure"), rep.Context(), True)
+    assert re.search(r"B4 would then be -?\d", " ".join(printed.result.evidence))
+
+
 def test_a_fall_is_a_result_not_an_error():
     """m × 0.01: the re-placed gains do not hold the nonlinear pendulum from a 0.1 rad tilt; Table 3's model says when
     it falls and its claims are not reproduced; as printed every case stands."""

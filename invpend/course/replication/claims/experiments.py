@@ -588,6 +588,11 @@ def _dead_zone_falls(ctx, dz, rig: str):
         values={"fell_at": dict(dz.fell_at)}, figure="deadzone")
 
 
+def _period_words(period) -> str:
+    """"period 0.523 s", or "no period (not periodic)" for a wobble that has none (a period of nan)."""
+    return f"period {fmt(period, 3)} s" if math.isfinite(period) else "no period (not periodic)"
+
+
 @register("deadzone-wobble", group=G_EXP, kind=RIG, source="section 7, section 8 (c)",
           statement="Near the equilibrium, mechanical friction acts as a dead zone: the linear law cannot overcome it "
                     "and the pendulum stands wobbling.", printed="wobble near equilibrium",
@@ -607,15 +612,15 @@ def _deadzone_wobble(ctx) -> Result:
     pred = dz.prediction[1.0]
     st = dz.settings
     return Result(decide(True, consistent=consistent, decidable=False),
-                  f"wobble θ ±{fmt(1e3 * a1, 3)} mrad (A/D step {fmt(1e3 * lsb, 3)} mrad), period {fmt(period, 3)} s", (
+                  f"wobble θ ±{fmt(1e3 * a1, 3)} mrad (A/D step {fmt(1e3 * lsb, 3)} mrad), {_period_words(period)}", (
         f"Dead zone d = {fmt(dz.dead_zone, 4)} V (experiments.apparent_dead_zone unless changed: an ASSUMED width, the "
         "paper gives none).",
         f"Model: Table 1, case-2 gains re-placed on Table 1 {vec(dz.gains)}, {fmt(1e3 * st['dt'])} ms, backward "
         f"differences, from a {fmt(st['x0'][1])} rad tilt; θ oscillation over t ≥ {fmt(st['t_from'])} s: "
-        f"{fmt(a0, 2)} rad without dead zone, ±{fmt(1e3 * a1, 3)} mrad with d (period {fmt(period, 3)} s), "
+        f"{fmt(a0, 2)} rad without dead zone, ±{fmt(1e3 * a1, 3)} mrad with d ({_period_words(period)}), "
         f"±{fmt(1e3 * a2, 3)} mrad with 2d (ratio {fmt(a2 / a1, 3) if a1 else 'undefined, no wobble with d'}: proportional to the width).",
         f"One step of the 12-bit A/D on θ (the virtual rig's potentiometer scale): {fmt(1e3 * lsb, 3)} mrad.",
-        f"Describing function (compensation.predict_limit_cycle): period {fmt(pred.period, 3)} s, θ ±"
+        f"Describing function (compensation.predict_limit_cycle): {_period_words(pred.period)}, θ ±"
         f"{fmt(1e3 * pred.amplitude[1], 3)} mrad.",
     ), finding=f"on the model the dead zone's wobble (±{fmt(1e3 * a1, 3)} mrad) is below one A/D step or not periodic",
         rig="record θ for 10 s after a case-2 run settles and read the wobble's amplitude and period",

@@ -148,7 +148,10 @@ def _ab_structure(ctx) -> Result:
     inv = params_implied_by_printed_matrices(Ap, Bp, p.m, p.L, p.g)
     ev.append(f"Inverting (23)-(24) with Table 1's m, L (estimation.params_implied_by_printed_matrices): "
               f"M = {fmt(inv['M'])} kg, J = {fmt(inv['J'])} kg m², μ = {fmt(inv['mu'])} kg/s, ε = {fmt(inv['eps'])}, "
-              f"G = {fmt(inv['G'])}; B4 would then be {fmt(inv['predicted']['B[3]'])} (printed {fmt(Bp[3, 0])}).")
+              f"G = {fmt(inv['G'])}; " + (f"B4 would then be {fmt(inv['predicted']['B[3]'])} (printed {fmt(Bp[3, 0])})."
+                                          if np.isfinite(inv['predicted']['B[3]']) else
+                                          "no physical plant has these values (each must be positive), so (24) "
+                                          f"predicts no B4 (printed {fmt(Bp[3, 0])})."))
     return Result(decide(ok_all), "structure of (23)-(24): " + ("holds" if ok_all else "fails"), tuple(ev),
                   finding=("A is close to the structure of (23) but for a plant with another (m+M)/(mL) than Table 1's "
                            f"{fmt(next(iter(t1.values())))}; B = ({fmt(Bp[2, 0])}, {fmt(Bp[3, 0])}) cannot come from (24), "
