@@ -15,7 +15,8 @@ import nbformat
 import pytest
 
 from invpend.course.exercises import catalogue
-from invpend.course.exercises.grader import Job, find_submissions, grade, merge, parse_shard, read_gradebook
+from invpend.course.exercises.grader import (HAND_FIELDS, Job, find_submissions, grade, merge, parse_shard, read_gradebook,
+                                           read_hand_marks)
 from invpend.course.student import student_notebook
 
 REPO = Path(__file__).resolve().parent.parent
@@ -646,6 +647,26 @@ def test_hand_marks_go_into_the_gradebook_and_feedback(tmp_path, monkeypatch):
         w.writerows(items)
     with pytest.raises(ValueError, match="line 2: points 9 outside"):
         merge([tmp_path / "marks"], tmp_path / "final2", hand_marks=sheet)
+
+
+def test_a_hand_marking_sheet_saved_by_a_spreadsheet_is_read_or_refused_saying_how_to_save_it(tmp_path):
+    """The lecturer fills hand_marking.csv in a spreadsheet: "CSV UTF-8" (a byte-order mark) is read (it was refused
+    as "not a hand-marking sheet"); Shift-JIS (a Japanese name) or semicolons between columns are refused in a line
+    saying how to save it."""
+    header = ",".join(HAND_FIELDS)
+    row = {f: "" for f in HAND_FIELDS}
+    row.update(student="山田", notebook="03_state_equations.ipynb", exercise="03.4", item="answer", max_points="4",
+               points="3")
+    body = header + "\r\n" + ",".join(row[f] for f in HAND_FIELDS) + "\r\n"
+    sheet = tmp_path / "hand_marking.csv"
+    sheet.write_bytes(b"\xef\xbb\xbf" + body.encode("utf-8"))
+    assert read_hand_marks(sheet) == {("山田", "03_state_equations.ipynb", "03.4", "answer"): 3.0}
+    sheet.write_bytes(body.encode("shift_jis"))
+    with pytest.raises(ValueError, match="hand_marking.csv: not UTF-8 .*save the sheet as CSV UTF-8"):
+        read_hand_marks(sheet)
+    sheet.write_bytes(body.replace(",", ";").encode("utf-8"))
+    with pytest.raises(ValueError, match="separated by semicolons: save it with commas"):
+        read_hand_marks(sheet)
 
 
 def get_points(ex_id):

@@ -951,29 +951,36 @@ def read_hand_marks(path: Path) -> dict:
     """The lecturer's marks from a filled-in ``hand_marking.csv``: {(student, notebook, exercise, item): points}.
 
     Blank points are left out. ValueError naming the line for points that are not a number from
-    0 to the item's max_points.
+    0 to the item's max_points; a sheet saved by a spreadsheet as CSV UTF-8 (with a byte-order mark) is read, one
+    in another encoding or with semicolons between its columns is refused saying how to save it.
 
     ``path`` is the ``hand_marking.csv``.
     """
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"--hand-marks must be a hand_marking.csv file, got {str(path)!r}")
-    with path.open(newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        if not reader.fieldnames or not {"student", "notebook", "exercise", "item", "max_points", "points"} <= set(reader.fieldnames):
-            raise ValueError(f"--hand-marks {str(path)!r} is not a hand-marking sheet (columns {', '.join(HAND_FIELDS)})")
-        marks = {}
-        for line, r in enumerate(reader, 2):
-            text = (r.get("points") or "").strip()
-            if not text:
-                continue
-            try:
-                pts, mx = float(text), float(r["max_points"])
-            except ValueError:
-                raise ValueError(f"--hand-marks {path.name} line {line}: points {text!r} is not a number") from None
-            if not 0 <= pts <= mx:
-                raise ValueError(f"--hand-marks {path.name} line {line}: points {pts:g} outside 0 to {mx:g}")
-            marks[(_uncell(r["student"]), _uncell(r["notebook"]), _uncell(r["exercise"]), _uncell(r["item"]))] = pts
+    try:  # a spreadsheet's "CSV UTF-8" starts with a byte-order mark
+        content = path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"--hand-marks {path.name}: not UTF-8 (byte {exc.object[exc.start]:#04x} at offset {exc.start}): "
+                         "save the sheet as CSV UTF-8") from None
+    reader = csv.DictReader(io.StringIO(content, newline=""))
+    if not reader.fieldnames or not {"student", "notebook", "exercise", "item", "max_points", "points"} <= set(reader.fieldnames):
+        semicolons = bool(reader.fieldnames) and ";" in reader.fieldnames[0]
+        raise ValueError(f"--hand-marks {str(path)!r} is not a hand-marking sheet (columns {', '.join(HAND_FIELDS)})"
+                         + ("; its columns are separated by semicolons: save it with commas" if semicolons else ""))
+    marks = {}
+    for line, r in enumerate(reader, 2):
+        text = (r.get("points") or "").strip()
+        if not text:
+            continue
+        try:
+            pts, mx = float(text), float(r["max_points"])
+        except ValueError:
+            raise ValueError(f"--hand-marks {path.name} line {line}: points {text!r} is not a number") from None
+        if not 0 <= pts <= mx:
+            raise ValueError(f"--hand-marks {path.name} line {line}: points {pts:g} outside 0 to {mx:g}")
+        marks[(_uncell(r["student"]), _uncell(r["notebook"]), _uncell(r["exercise"]), _uncell(r["item"]))] = pts
     return marks
 
 
